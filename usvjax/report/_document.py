@@ -9,6 +9,7 @@
     comparison.csv              the paired comparison of the variants (studies with several)
     sensitivity.csv             Spearman rank correlations of metrics with the swept inputs
     worst.csv                   the worst trajectories with their re-run commands
+    success_vs_<axis>.csv       success rate with Wilson intervals against a current speed or sea state
 
 The document is built one section at a time (one function each, below); the key findings are
 collected along the way and shown first. The conventions are those of ``_analysis``.
@@ -39,6 +40,7 @@ from ._study_figures import (
     fig_roa_scatter,
     fig_scatter,
 )
+from ._success_axis import write_sections as _success_sections
 
 TOP = 10  # rows shown at each end of a long per-point table
 WORST = 10
@@ -113,6 +115,7 @@ def _write_report(root, out, worst: int) -> Report:
     roa = [(a, b) for a, b in pairs if a.startswith("initial.") and b.startswith("initial.")]
     _grid_maps(doc, [pr for pr in pairs if pr not in roa])
     _region_of_attraction(doc, roa)
+    _success_sections(doc)  # against a current speed, wind speed or sea state, if one is swept
     if d.axes:
         doc.section("Which input drives the outcome (rank correlation)")
         _sensitivity(doc)
