@@ -169,6 +169,8 @@ dt = 0.05
 seed = 5
 [current]
 kind = "constant"
+[metrics]
+settle_time = 2.0
 [sweep]
 method = "grid"
 seeds = 2
@@ -187,3 +189,15 @@ seeds = 2
     for _, r in got.iterrows():
         sub = traj[(traj["variant"] == r["variant"]) & (traj["current.speed"] == r["value"])]
         assert (r["n"], r["converged"]) == (len(sub), int(sub["converged"].sum()))
+
+
+def test_comparison_figure_at_rates_0_and_1(tmp_path):
+    """A rate of 1 (10 / 10) lies 1e-16 above its Wilson upper bound in floating point: the
+    comparison figure of the variants must still draw (it raised 'xerr must not contain negative
+    values' on configs/current_limit.toml)."""
+    from usvjax.report._compare_figures import fig_comparison_success
+
+    variants = pd.DataFrame({"converged": [1.0, 0.0, 0.8], "n_converged": [10, 0, 8], "n": [10, 10, 10]})
+    variants["converged_lo"], variants["converged_hi"] = wilson(variants["n_converged"], variants["n"])
+    p, _ = fig_comparison_success(_study(tmp_path), ["a", "b", "c"], variants, tmp_path / "c.png")
+    assert p.read_bytes()[:8] == PNG

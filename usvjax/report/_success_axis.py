@@ -92,13 +92,16 @@ def fig_success_axis(
     """Success rate with its Wilson interval against ``axis``: one panel per value of the first
     variant key when there are two or more (lines: the other keys), else one panel."""
     keys = list(variants[0]) if variants else []
-    if len(keys) >= 2:
-        panels = list(dict.fromkeys(str(v[keys[0]]) for v in variants))
-        panel_of = [panels.index(str(v[keys[0]])) for v in variants]
-        line_label = [" / ".join(str(v[k]) for k in keys[1:]) for v in variants]
+    if len(keys) >= 2:  # panels: the variant key with the fewest values; lines: the others
+        first = min(keys, key=lambda k: len({str(v[k]) for v in variants}))
+        rest = [k for k in keys if k != first]
+        panels = list(dict.fromkeys(str(v[first]) for v in variants))
+        panel_of = [panels.index(str(v[first])) for v in variants]
+        line_label = [" / ".join(str(v[k]) for k in rest) for v in variants]
     else:
+        first, rest = None, []
         panels, panel_of, line_label = [""], [0] * len(variants), group_labels(variants)
-    ncol = min(3, len(panels))
+    ncol = 2 if len(panels) == 4 else min(3, len(panels))
     nrow = -(-len(panels) // ncol)
     fig = Figure(figsize=(4.6 * ncol + 0.6, 3.6 * nrow + 0.8))
     axs = fig.subplots(nrow, ncol, squeeze=False, sharey=True)
@@ -114,7 +117,7 @@ def fig_success_axis(
             t = table[table["variant"] == v].sort_values("value")
             if not len(t):
                 continue
-            dx = (j - (len(mine) - 1) / 2) * 0.08 * step  # side by side, so the intervals do not hide
+            dx = (j - (len(mine) - 1) / 2) * 0.15 * step  # side by side, so the intervals do not hide
             x = t["value"].to_numpy(np.float64) + dx
             y = t["rate"].to_numpy(np.float64)
             err = np.maximum(
@@ -137,10 +140,8 @@ def fig_success_axis(
         ax.set_xticklabels([f"{x:g}" for x in xs], fontsize=8, rotation=45 if len(xs) > 8 else 0)
         ax.grid(alpha=0.3)
         if panels[p]:
-            ax.set_title(f"{keys[0]} = {panels[p]}", fontsize=10)
-        ax.legend(
-            fontsize=7, loc="lower left", title=" / ".join(keys[1:]) if len(keys) >= 2 else None, title_fontsize=7
-        )
+            ax.set_title(f"{first} = {panels[p]}", fontsize=10)
+        ax.legend(fontsize=7, loc="best", title=" / ".join(rest) or None, title_fontsize=7)
     for ax in axs[:, 0]:
         ax.set_ylabel("success rate (converged) [-]")
     n = int(table["n"].iloc[0]) if table["n"].nunique() == 1 else None
