@@ -132,11 +132,13 @@ def test_section_figure_and_tables(tmp_path):
     (png,) = doc.figures
     assert png.name == "success_vs_speed.png" and png.read_bytes()[:8] == PNG and png.stat().st_size > 5000
     limits, rates = doc.tables
+    assert limits[0][0] == rates[0][0] == "vessel.kind / controller.kind"  # how to read "paper / los"
     assert limits[1][0] == ["paper / paper", "0", "0.5", "0.8"]
     assert limits[1][1] == ["paper / los", "1", "–", "–"]
     row = next(r for r in rates[1] if r[:2] == ["paper / paper", "0.5"])
     assert row[2:] == ["8 / 10", "0.8 [0.49, 0.943]"]
     assert pd.read_csv(doc.csvs[0]).shape == (9, 8)
+    assert doc.findings[0].startswith("Success against speed (vessel.kind / controller.kind): paper / paper: ")
     assert "paper / paper: every trajectory converged up to 0; success 0.8 at 0.5" in doc.findings[0]
 
 

@@ -187,7 +187,7 @@ def write_sections(doc) -> None:
         )
         doc.figure(*fig_success_axis(table, axis, variants, doc.out / f"success_vs_{name}.png", d.tag, d.success_text))
         tol = tolerated(table)
-        group = "variant" if d.variant_keys else "group"
+        group = " / ".join(d.variant_keys) or "group"  # the order of the values in each label
         doc.table(
             [group, "all converged up to", "first value with a failure", "success there"],
             [[r["group"], fmt(r["limit"]), fmt(r["first_fail"]), fmt(r["fail_rate"], 3)] for _, r in tol.iterrows()],
@@ -209,7 +209,9 @@ def write_sections(doc) -> None:
         )
         doc.csv(table, f"success_vs_{name}.csv")
         doc.findings.append(
-            f"Success against {name}: "
+            f"Success against {name}"
+            + (f" ({group})" if d.variant_keys else "")
+            + ": "
             + "; ".join((f"{r['group']}: " if d.variant_keys else "") + limit_text(r) for _, r in tol.iterrows())
             + "."
         )
