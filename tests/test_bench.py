@@ -102,7 +102,7 @@ def test_tiny_benchmark_runs_in_worker_processes():
     assert all(c["passed"] for c in result["check"].values())
     assert set(result["check"]) == set(BASELINES)
     impls = {r["impl"] for r in result["results"]}
-    assert impls == {"usvjax", *BASELINES}
+    assert impls == {"usvjax", "usvjax-env", *BASELINES}
     for r in result["results"]:
         assert r["rate"] > 0 and r["e_final_finite"] and r["run_peak_rss_mb"] > 0
     assert [r["duration"] for r in result["scaling"]] == [0.2, 0.4]

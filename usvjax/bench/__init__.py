@@ -7,7 +7,9 @@ sin/cos, hash generator), a plain Numba kernel (``numba-plain``: ``prange`` over
 NumPy (vectorised over the batch) and diffrax (fixed-step RK4 tableau, ``vmap``); they take only
 parameter values from usvjax, and are checked against usvjax's results on the same disturbance
 before any timing counts. Numba and diffrax belong to the optional ``bench`` extra; a missing
-one is skipped with a message.
+one is skipped with a message. ``usvjax-env`` is usvjax with current, wind and waves on (what the
+sea costs; the default row has no op of it). A baseline whose timed run would exceed
+``Settings.baseline_budget`` s (estimated from a pilot run) is timed on a shorter horizon, marked.
 """
 
 from ._harness import BASELINES, FULL, QUICK, Settings, format_report, machine, run_benchmark

@@ -44,6 +44,11 @@ class Settings:
     step_caps: ((implementation, max trajectory-steps), ...): a slow baseline's timed run is
         shortened to at most that many B x steps (same B, fewer steps; fixed-step time is linear
         in the number of steps); the report marks such rates with ``*`` and gives the duration.
+    baseline_budget: seconds one timed run of a baseline may take (None or inf: no limit). Each
+        baseline configuration starts with a short pilot run (same B, ``_measure.PILOT_STEPS``
+        steps); when B x steps / the pilot's rate exceeds the budget, the timed run is shortened
+        to fit it (``_measure.budgeted``) and marked like a step cap, so that one run of the full
+        table prints every baseline's rate. usvjax's own rows are never shortened.
     """
 
     batches: tuple[tuple[int, float], ...] = ((1, 20.0), (100, 20.0), (1000, 20.0))
@@ -59,6 +64,7 @@ class Settings:
     min_time: float = 1.0
     max_reps: int = 3
     step_caps: tuple[tuple[str, float], ...] = (("diffrax", 2.0e7),)
+    baseline_budget: float | None = 60.0
 
 
 QUICK = Settings()
@@ -167,7 +173,8 @@ def run_benchmark(settings: Settings = QUICK, log: Callable[[str], None] | None 
                 have = {(c["batch"], c["duration"]) for c in configs}
                 todo += [c for c in scaling if (c["batch"], c["duration"]) not in have]
             base = {"impl": name, "dt": settings.dt, "seed": settings.seed, "check": check,
-                    "min_time": settings.min_time, "max_reps": settings.max_reps}
+                    "min_time": settings.min_time, "max_reps": settings.max_reps,
+                    "budget": settings.baseline_budget if name in BASELINES else None}
             groups = [[c] for c in todo] if settings.isolate == "config" else [todo]
             for gi, group in enumerate(groups):
                 spec = dict(base, configs=group, check=check if gi == 0 else None)
@@ -231,21 +238,27 @@ def format_report(result: dict) -> str:
         "jax.random fold_in(key_i, k)).",
         "",
     ]
-    head = ["B", "T s", "usvjax M/s", "compile s", "peak MB"] + [f"x {b}" for b in BASELINES] + ["full-stats M/s"]
+    head = (["B", "T s", "usvjax M/s", "compile s", "peak MB"] + [f"x {b}" for b in BASELINES]
+            + ["full-stats M/s", "sea-on M/s", "sea-on / usvjax"])
     rows = []
     for b, T in s["batches"]:
         u = by.get(("usvjax", b, float(T)))
         row = [str(b), f"{T:g}"]
         if u is None:
-            rows.append(row + ["-"] * (4 + len(BASELINES)))
+            rows.append(row + ["-"] * (6 + len(BASELINES)))
             continue
         row += [_rate(u["rate"]), f"{u['compile_s']:.1f}", f"{u['run_peak_rss_mb']:.0f}"]
         for base in BASELINES:
             r = by.get((base, b, float(T)))
             row.append(f"{u['rate'] / r['rate']:.3g}{_star(r)}" if r else _why(result, base))
         row.append(_rate(u.get("rate_full")))
+        e = by.get(("usvjax-env", b, float(T)))
+        row += [_rate(e["rate"]), f"{e['rate'] / u['rate']:.3g}"] if e else ["-", "-"]
         rows.append(row)
     lines += _table(head, rows)
+    if any(r["impl"] == "usvjax-env" for r in result["results"]):
+        lines.append("sea-on = usvjax-env: the same engine and path with a constant 0.3 m/s current, 8 m/s wind "
+                     "with Davenport gusts and JONSWAP waves of sea-state code 2 (usvjax.bench._usvjax.ENV_NUMBERS)")
     lines += ["", "every implementation's own rate (M trajectory-steps/s), compile or cache-load s, run peak "
                   "RSS (MB) and CPU/wall (cores busy; < usable cores: lost to other processes):"]
     head2 = ["B", "T s", "impl", "M/s", "compile s", "peak MB", "cpu/wall"]
@@ -261,8 +274,10 @@ def format_report(result: dict) -> str:
     lines += _table(head2, rows2)
     capped = [r for r in result["results"] if "table_duration" in r]
     for r in capped:
+        why = (f"estimated {r['estimated_s']:.0f} s at the pilot's rate > budget {r['budget_s']:g} s"
+               if r.get("budget_capped") else "B x steps capped")
         lines.append(f"  * {r['impl']} at B = {r['batch']}: timed over T = {r['duration']:g} s instead of "
-                     f"{r['table_duration']:g} s (B x steps capped; fixed steps: time is linear in steps)")
+                     f"{r['table_duration']:g} s ({why}; fixed steps: time is linear in steps)")
     lines += ["", "growth with batch size (ns per trajectory-step; wall s of one run):"]
     head3 = ["B", "T s"] + [f"{i} ns" for i in IMPLEMENTATIONS] + [f"{i} s" for i in IMPLEMENTATIONS]
     rows3 = []

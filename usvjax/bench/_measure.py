@@ -16,9 +16,10 @@ import numpy as np
 
 from ._problem import BenchProblem
 
-IMPLEMENTATIONS = ("usvjax", "numba-tuned", "numba-plain", "numpy", "diffrax")
-_MODULES = {"usvjax": "._usvjax", "usvjax_full": "._usvjax", "numba-tuned": "._tuned", "numba-plain": "._numba",
-            "numpy": "._numpy", "diffrax": "._diffrax"}
+IMPLEMENTATIONS = ("usvjax", "numba-tuned", "numba-plain", "numpy", "diffrax", "usvjax-env")
+ENGINES = ("usvjax", "usvjax_full", "usvjax-env")  # usvjax's own engine (the CLI's process set-up)
+_MODULES = {"usvjax": "._usvjax", "usvjax_full": "._usvjax", "usvjax-env": "._usvjax", "numba-tuned": "._tuned",
+            "numba-plain": "._numba", "numpy": "._numpy", "diffrax": "._diffrax"}
 
 
 def per_row(name: str) -> bool:
@@ -90,10 +91,10 @@ def _runner(name: str, problem: BenchProblem, noise=None):
     as NumPy arrays and includes everything up to the results being available."""
     mod = module(name)
     t0 = time.perf_counter()
-    if name in ("usvjax", "usvjax_full"):
+    if name in ENGINES:
         import jax
 
-        compiled, params, B = mod.compile(problem, full=name == "usvjax_full")
+        compiled, params, B = mod.compile(problem, full=name == "usvjax_full", env=name == "usvjax-env")
         compile_s = time.perf_counter() - t0
 
         def run():
@@ -175,19 +176,45 @@ def _check_from_file(name: str, ck: dict, spec: dict, path: str, rows: str) -> d
     return check(name, prob, data["noise"], ref, ck["tol"])
 
 
+PILOT_STEPS = 100  # steps of the pilot run that estimates a baseline's run time (at the table's B)
+
+
+def budgeted(name: str, config: dict, dt: float, seed: int, budget: float | None) -> dict:
+    """``config`` with its duration shortened so that one timed run of ``name`` should take at
+    most ``budget`` s. The estimate is B x steps / the rate of a pilot run (same B, at most
+    ``PILOT_STEPS`` steps, compiled, fastest of two); fixed-step time is linear in the number of
+    steps, so the rate measured at the shorter horizon stands for the table's. Adds
+    ``pilot_rate``, ``pilot_steps``, ``estimated_s``, ``budget_s`` and, when shortened,
+    ``table_duration`` (the horizon of the table row, as the step caps do) and ``budget_capped``."""
+    if budget is None or not budget > 0 or budget == float("inf"):
+        return config
+    full = BenchProblem(batch=config["batch"], duration=config["duration"], dt=dt, seed=seed)
+    steps = min(full.n_steps, PILOT_STEPS)
+    pilot = time_config(name, BenchProblem(batch=full.batch, duration=steps * dt, dt=dt, seed=seed), 0.0, 2)
+    est = full.trajectory_steps / pilot["rate"]
+    out = dict(config, pilot_rate=pilot["rate"], pilot_steps=steps, estimated_s=est, budget_s=float(budget))
+    if est > budget:
+        short = max(steps, int(budget * pilot["rate"] // full.batch))  # never below the pilot
+        if short < full.n_steps:
+            out.update(duration=short * dt, table_duration=config.get("table_duration", config["duration"]),
+                       budget_capped=True)
+    return out
+
+
 def run_spec(spec: dict) -> dict:
     """Execute a worker spec: optional correctness check, then the timed configurations.
 
     spec: {"impl", "configs": [{"batch", "duration"}], "dt", "seed", "min_time", "max_reps",
     "check": None | {"batch", "duration", "tol", "path" (npz with noise and the usvjax
-    statistics)}}. A failed check skips the timings (a fast wrong answer is not a result).
+    statistics)}, "budget": None | seconds (``budgeted``)}. A failed check skips the timings
+    (a fast wrong answer is not a result).
     """
     name = spec["impl"]
     out = {"impl": name, "skipped": availability(name), "check": None, "results": []}
     if out["skipped"]:
         return out
     ck = spec.get("check")
-    if ck and name != "usvjax":
+    if ck and name not in ENGINES:  # the baselines only (usvjax-env has a sea: nothing to agree with)
         out["check"] = _check_from_file(name, ck, spec, ck["path"], "default")
         if per_row(name) and ck.get("path_varied"):
             # the same check on rows with distinct gains, nominal model and plant factors
@@ -200,6 +227,7 @@ def run_spec(spec: dict) -> dict:
         if not out["check"]["passed"]:
             return out
     for c in spec["configs"]:
+        c = budgeted(name, c, spec["dt"], spec["seed"], spec.get("budget"))
         prob = BenchProblem(batch=c["batch"], duration=c["duration"], dt=spec["dt"], seed=spec["seed"])
         r = time_config(name, prob, spec.get("min_time", 1.0), spec.get("max_reps", 3))
         if name == "usvjax" and c.get("part") == "table":

@@ -18,10 +18,12 @@ def _floats(text: str, key: str) -> tuple[float, ...]:
 
 def make_settings(quick: bool = False, batches: str | None = None, duration: float | None = None,
                   durations: str | None = None, scaling_batch: int | None = None, impls: str | None = None,
-                  isolate: str | None = None, seed: int | None = None) -> Settings:
+                  isolate: str | None = None, seed: int | None = None,
+                  baseline_budget: float | None = None) -> Settings:
     """``Settings`` from the command line's text options (``usvjax bench --help``): ``quick``
     or the full table, ``batches`` as ``B[:T],...``, ``durations`` as ``T,...``, ``impls`` as
-    names separated by commas. Bad text is a ``ConfigError`` naming the option."""
+    names separated by commas, ``baseline_budget`` in seconds (inf: no limit). Bad text is a
+    ``ConfigError`` naming the option."""
     s = QUICK if quick else FULL
     default_T = duration if duration is not None else s.batches[0][1]
     changes = {}
@@ -49,4 +51,8 @@ def make_settings(quick: bool = False, batches: str | None = None, duration: flo
         changes["isolate"] = isolate
     if seed is not None:
         changes["seed"] = seed
+    if baseline_budget is not None:
+        if not baseline_budget > 0:
+            raise ConfigError("--baseline-budget", f"must be > 0 seconds (inf: no limit), got {baseline_budget:g}")
+        changes["baseline_budget"] = float(baseline_budget)
     return dataclasses.replace(s, **changes)

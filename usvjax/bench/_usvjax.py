@@ -4,9 +4,16 @@ the host devices that the CLI creates, one per core), default structure and para
 Two observers are timed: ``TrackingError`` (e_final and e_rms, the same statistics the
 baselines compute: the ratio columns use it) and the full in-scan ``Statistics`` of a study
 (all ``usvjax.metrics.COLUMNS`` plus V6* every step: reported beside it).
+
+``usvjax-env`` is the same engine and the same path with the sea on (``ENV_KINDS``, ``ENV_NUMBERS``: a constant
+0.3 m/s current, an 8 m/s wind with Davenport gusts and a JONSWAP sea of WMO code 2, all from
+``usvjax.model``'s defaults otherwise), to show what the environment costs when it is on; the
+default row has none of it (its program has no op of the environment, ``tests/test_bench_env.py``).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -19,13 +26,32 @@ def available() -> str | None:
     return None
 
 
-def structure(problem: BenchProblem, dtype: str = "float64"):
+# the sea of the ``usvjax-env`` row: kinds (structural) and numbers (traced)
+ENV_KINDS = {"current": "constant", "wind": "gusts", "waves": "jonswap"}
+ENV_NUMBERS = {"current": {"speed": 0.3, "direction": 90.0}, "wind": {"speed": 8.0, "direction": 45.0},
+               "waves": {"sea_state": 2.0, "direction": 30.0}}
+
+
+def structure(problem: BenchProblem, dtype: str = "float64", env: bool = False):
+    from ..model import Sea
     from ..simulate import Structure
 
-    return Structure(dt=problem.dt, duration=problem.duration, dtype=dtype)
+    s = Structure(dt=problem.dt, duration=problem.duration, dtype=dtype)
+    return dataclasses.replace(s, environment=Sea(**ENV_KINDS, dt=problem.dt)) if env else s
 
 
-def params(problem: BenchProblem):
+def sea_params(batch: int):
+    """``SeaParams`` of ``ENV_NUMBERS`` for ``batch`` rows (the model's defaults elsewhere)."""
+    from ..model import CurrentParams, SeaParams, WaveParams, WindParams
+
+    groups = {"current": CurrentParams, "wind": WindParams, "waves": WaveParams}
+    return SeaParams(**{
+        name: cls(**{f: np.full(batch, float(ENV_NUMBERS[name].get(f, d))) for f, d in cls()._asdict().items()})
+        for name, cls in groups.items()
+    })
+
+
+def params(problem: BenchProblem, env: bool = False):
     """Params for B trajectories, trajectory i keyed ``trajectory_key(seed, i)``: usvjax's
     defaults, with the per-row numbers of ``row_parameters`` (nominal model, plant factors,
     gains, amplitude) in their places."""
@@ -46,15 +72,18 @@ def params(problem: BenchProblem):
         scale=MassDampingScale(**{n: rows[f"scale_{n}"] for n in MassDampingScale._fields}),
         gains=gains, disturbance=p.disturbance._replace(amplitude=rows["amplitude"]),
         key=trajectory_keys(problem.seed, np.arange(B)),
+        env=sea_params(B) if env else (),
     )
 
 
-def compile(problem: BenchProblem, dtype: str = "float64", full: bool = False):  # noqa: A001
-    """Trace and compile the batch for this problem; returns (compiled, prepared params, B)."""
+def compile(problem: BenchProblem, dtype: str = "float64", full: bool = False, env: bool = False):  # noqa: A001
+    """Trace and compile the batch for this problem (``env``: with ``ENV_KINDS``, ``ENV_NUMBERS``); returns
+    (compiled, prepared params, B)."""
     from ..batch import compile as compile_batch
     from ..metrics import Statistics, TrackingError
 
-    return compile_batch(structure(problem, dtype), params(problem), Statistics() if full else TrackingError())
+    observer = Statistics() if full else TrackingError()
+    return compile_batch(structure(problem, dtype, env), params(problem, env), observer)
 
 
 def prepare(problem: BenchProblem) -> None:

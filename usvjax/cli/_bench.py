@@ -11,7 +11,9 @@ def add_parser(sub) -> None:
         "bench", help="trajectory-steps/s, compile time and memory vs Numba (tuned, plain), NumPy, diffrax",
         description="Benchmark the paper's closed loop (default options, dt = 0.01 s, uniform "
         "disturbance per step, in-scan statistics). Without --quick: the full table "
-        "(B = 1 .. 10 000 at T = 60 s, duration sweep 75 .. 600 s at B = 100).",
+        "(B = 1 .. 10 000 at T = 60 s, duration sweep 75 .. 600 s at B = 100). The usvjax-env row is "
+        "usvjax with a 0.3 m/s current, 8 m/s gusty wind and sea-state-2 waves on. A baseline whose run "
+        "would exceed --baseline-budget is timed on a shorter horizon (marked '*').",
     )
     p.add_argument("--quick", action="store_true",
                    help="B = 1, 100, 1000 at T = 20 s, duration sweep 10/20/40 s at B = 100 (< 2 min)")
@@ -22,10 +24,16 @@ def add_parser(sub) -> None:
                    help="duration sweep [s] for usvjax (empty string: none)")
     p.add_argument("--scaling-batch", type=int, default=None, help="batch size of the duration sweep")
     p.add_argument("--impls", default=None, metavar="NAME,...",
-                   help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax (default: all)")
+                   help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax,usvjax-env (default: all; "
+                        "usvjax-env = usvjax with current, wind and waves on)")
     p.add_argument("--isolate", choices=("config", "implementation", "none"), default=None,
                    help="fresh process per configuration (full default), per implementation "
                         "(--quick default), or none")
+    p.add_argument("--baseline-budget", type=float, default=None, metavar="SECONDS",
+                   help="longest one timed run of a baseline may take (default 60; inf: no limit). A short "
+                        "pilot run (same B, 100 steps) estimates it; a baseline over budget is timed on a "
+                        "shorter horizon T' that fits, its rate marked '*' with T' (rates per "
+                        "trajectory-step do not depend on T: fixed-step time is linear in the steps)")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--json", default=None, metavar="PATH", help="also write all results as JSON")
     p.set_defaults(func=main)
@@ -35,7 +43,7 @@ def main(args) -> int:
     from ..bench import format_report, make_settings, run_benchmark
 
     settings = make_settings(args.quick, args.batches, args.duration, args.durations, args.scaling_batch,
-                             args.impls, args.isolate, args.seed)
+                             args.impls, args.isolate, args.seed, args.baseline_budget)
     result = run_benchmark(settings)
     print(format_report(result))
     if args.json:

@@ -1,4 +1,9 @@
-"""Actuators: optional saturation and a thruster-fault window (both off by default)."""
+"""Actuators: optional saturation and a thruster-fault window (both off by default).
+
+The surge limit may be asymmetric: ``tau_u_min`` (< 0, default -inf) is an astern limit applied
+in addition to -``tau_u_max`` (a propeller gives less thrust astern than ahead: the Otter of MSS
+``otter.m`` has k_neg < k_pos; see ``_otter``). Its default leaves the box symmetric, bit for bit.
+"""
 
 from __future__ import annotations
 
@@ -9,16 +14,28 @@ import jax.numpy as jnp
 from ..fields import finite, non_negative_finite, positive_or_inf, spec
 
 
+def _astern(v):
+    return None if v < 0 else "must be < 0 (-inf = no astern limit)"
+
+
+_astern.text = "< 0 (-inf: none)"
+
+
 class ActuatorParams(NamedTuple):
     """Traced actuator numbers.
 
     tau_u_max [N], tau_r_max [N m]: saturation limits (``inf`` = none).
+    tau_u_min [N]: astern surge limit (< 0), in addition to -tau_u_max (``-inf`` = none).
     fault_start, fault_end [s]: the fault window [t0, t1); empty when t1 <= t0.
     fault_u, fault_r: effectiveness factors (1 = healthy, 0 = thruster lost) inside the window.
     """
 
     tau_u_max: Annotated[float, spec(positive_or_inf, "N", "surge force limit (inf: none)")] = float("inf")
     tau_r_max: Annotated[float, spec(positive_or_inf, "N m", "yaw moment limit (inf: none)")] = float("inf")
+    tau_u_min: Annotated[
+        float,
+        spec(_astern, "N", "astern surge force limit, in addition to -tau_u_max (-inf: none)", hidden_default=True),
+    ] = float("-inf")
     fault_start: Annotated[float, spec(finite, "s", "start of the thruster-fault window")] = 0.0
     fault_end: Annotated[float, spec(finite, "s", "end of the fault window (>= fault_start)")] = 0.0
     fault_u: Annotated[float, spec(non_negative_finite, "", "surge effectiveness in the window")] = 1.0
@@ -30,6 +47,7 @@ def apply(params: ActuatorParams, tau_u, tau_r, t):
     in_fault = (t >= params.fault_start) & (t < params.fault_end)
     eff_u = jnp.where(in_fault, params.fault_u, 1.0)
     eff_r = jnp.where(in_fault, params.fault_r, 1.0)
-    tu = jnp.clip(eff_u * tau_u, -params.tau_u_max, params.tau_u_max)
+    lower = jnp.maximum(-params.tau_u_max, params.tau_u_min)  # the astern limit where it is tighter
+    tu = jnp.clip(eff_u * tau_u, lower, params.tau_u_max)
     tr = jnp.clip(eff_r * tau_r, -params.tau_r_max, params.tau_r_max)
     return tu, tr

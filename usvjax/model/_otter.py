@@ -26,13 +26,19 @@ and 13.6 kgf astern for two propellers at y = +-0.395 m):
   T = nabla_tot / (2 C_b B_pont L) = 0.19512 m, Hoerner's 2-D coefficient at B/(2T) = 0.6406
   (MSS ``Hoerner`` table, Leite et al. 1998, linear interpolation) C_D = 1.00421, so
   cf = rho T C_D / 2 = 100.519 kg/m^2 (``crossFlowDrag`` uses rho = 1026, 21 points at L/20);
-* thrust limits: k_pos n_max^2 = 24.4 g / 2 = 119.68 N per propeller forward, 13.6 g / 2 = 66.708 N
-  astern, so tau_u <= 2 * 119.68 = 239.36 N and |tau_r| <= 0.395 (119.68 + 66.708) = 73.62 N m.
+* thrust limits (otter.m: ``k_pos = 0.02216/2``, ``k_neg = 0.01289/2`` per propeller,
+  ``n_max = sqrt((0.5*24.4*g)/k_pos)``, ``n_min = -sqrt((0.5*13.6*g)/k_neg)``, thrust
+  ``k_pos n|n|`` for n > 0 and ``k_neg n|n|`` for n <= 0): k_pos n_max^2 = 24.4 g / 2 = 119.68 N per
+  propeller forward, k_neg n_min^2 = 13.6 g / 2 = 66.708 N astern, so
+  -2 * 66.708 = -133.42 N <= tau_u <= 2 * 119.68 = 239.36 N (``actuator.tau_u_min``,
+  ``actuator.tau_u_max``) and |tau_r| <= 0.395 (119.68 + 66.708) = 73.62 N m (one propeller full
+  ahead, the other full astern; tau_N = y_pont (T_1 - T_2)).
 
 The reduction drops heave, roll and pitch (w = p = q = 0: the z-offsets of the CG and the
-restoring forces only act there), the propeller dynamics and the payload force; the engine's
-actuator saturation is a symmetric box, so the astern limit (-133.4 N) and the sharing of both
-propellers between surge and yaw are not represented (the box is the forward limit).
+restoring forces only act there), the propeller dynamics and the payload force. The engine's
+actuator saturation is a box in (tau_u, tau_r): the asymmetric surge limits above are
+represented, the sharing of both propellers between surge and yaw is not (e.g. at full ahead
+thrust no yaw moment is left in otter.m, while the box still allows 73.62 N m).
 
 The controller's nominal model (``defaults``) is the diagonal approximation m_ii of M (dropping
 m23 = 11 kg m) and the linear d_ii = -X_u, -Y_v, -N_r (dropping N_|r|r and the cross-flow drag).
@@ -80,8 +86,12 @@ class OtterParams(NamedTuple):
 
 _P = OtterParams()
 LENGTH, BEAM = 2.0, 1.08
-THRUST_FORWARD = 24.4 * 9.81 / 2  # [N] per propeller (bollard pull, MSS otter.m)
-THRUST_ASTERN = 13.6 * 9.81 / 2
+G = 9.81  # [m/s^2] (otter.m)
+K_POS, K_NEG = 0.02216 / 2, 0.01289 / 2  # thrust coefficients of one propeller, ahead / astern (otter.m)
+N_MAX = (0.5 * 24.4 * G / K_POS) ** 0.5  # [rad/s] largest shaft speed (otter.m n_max)
+N_MIN = -((0.5 * 13.6 * G / K_NEG) ** 0.5)  # [rad/s] most negative shaft speed (otter.m n_min)
+THRUST_FORWARD = K_POS * N_MAX**2  # [N] per propeller, = 24.4 g / 2 (bollard pull ahead)
+THRUST_ASTERN = K_NEG * N_MIN**2  # [N] per propeller, = 13.6 g / 2 (bollard pull astern)
 PROPELLER_ARM = 0.395  # [m]
 
 
@@ -97,6 +107,7 @@ class Otter:
         "vessel.m11": _P.m11, "vessel.m22": _P.m22, "vessel.m33": _P.m33,
         "vessel.d11": -_P.Xu, "vessel.d22": -_P.Yv, "vessel.d33": -_P.Nr,
         "actuator.tau_u_max": 2 * THRUST_FORWARD,
+        "actuator.tau_u_min": -2 * THRUST_ASTERN,  # both propellers full astern
         "actuator.tau_r_max": PROPELLER_ARM * (THRUST_FORWARD + THRUST_ASTERN),
         "waves.mass_surge": _P.m11, "waves.mass_sway": _P.m22, "waves.length": LENGTH, "waves.beam": BEAM,
         # windage: not in MSS; assumed 0.3 m of hull and deck above the waterline over L and B
