@@ -44,7 +44,7 @@ def test_tiny_budget_shortens_the_horizon_and_marks_the_rate():
     assert r["budget_capped"] and r["table_duration"] == 3.0
     assert r["steps"] == PILOT_STEPS and r["duration"] == pytest.approx(PILOT_STEPS * 0.01)
     assert math.isfinite(r["rate"]) and r["rate"] > 0 and r["e_final_finite"]
-    assert r["estimated_s"] == pytest.approx(4 * 300 / r["pilot_rate"])
+    assert r["estimated_s"] == pytest.approx(4 * 300 / r["pilot_rate"]) and r["estimated_duration"] == 3.0
     text = _report(res)
     assert "numpy at B = 4: timed over T = 1 s instead of 3 s (estimated" in text
     assert "> budget 1e-06 s" in text
@@ -78,3 +78,15 @@ def test_cli_option():
     with pytest.raises(ConfigError, match="--baseline-budget"):
         bench.make_settings(baseline_budget=0.0)
     assert "usvjax-env" in bench.FULL.impls  # the sea-on row is in the default list
+
+
+def test_budget_after_a_step_cap_names_both():
+    """A row already shortened by a step cap (``table_duration`` 6 s, run at 3 s) and then by the
+    budget keeps the table's horizon and says which horizon the estimate was for."""
+    spec = _spec(1e-6)
+    spec["configs"][0]["table_duration"] = 6.0
+    res = run_spec(spec)
+    (r,) = res["results"]
+    assert r["table_duration"] == 6.0 and r["estimated_duration"] == 3.0 and r["steps"] == PILOT_STEPS
+    text = _report(res, duration=6.0)
+    assert "timed over T = 1 s instead of 6 s (B x steps capped to T = 3 s, then estimated" in text

@@ -274,8 +274,11 @@ def format_report(result: dict) -> str:
     lines += _table(head2, rows2)
     capped = [r for r in result["results"] if "table_duration" in r]
     for r in capped:
-        why = (f"estimated {r['estimated_s']:.0f} s at the pilot's rate > budget {r['budget_s']:g} s"
-               if r.get("budget_capped") else "B x steps capped")
+        why = "B x steps capped"
+        if r.get("budget_capped"):
+            at = r.get("estimated_duration", r["table_duration"])
+            why = (("" if at == r["table_duration"] else f"B x steps capped to T = {at:g} s, then ")
+                   + f"estimated {r['estimated_s']:.0f} s at the pilot's rate > budget {r['budget_s']:g} s")
         lines.append(f"  * {r['impl']} at B = {r['batch']}: timed over T = {r['duration']:g} s instead of "
                      f"{r['table_duration']:g} s ({why}; fixed steps: time is linear in steps)")
     lines += ["", "growth with batch size (ns per trajectory-step; wall s of one run):"]

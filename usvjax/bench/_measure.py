@@ -184,7 +184,8 @@ def budgeted(name: str, config: dict, dt: float, seed: int, budget: float | None
     most ``budget`` s. The estimate is B x steps / the rate of a pilot run (same B, at most
     ``PILOT_STEPS`` steps, compiled, fastest of two); fixed-step time is linear in the number of
     steps, so the rate measured at the shorter horizon stands for the table's. Adds
-    ``pilot_rate``, ``pilot_steps``, ``estimated_s``, ``budget_s`` and, when shortened,
+    ``pilot_rate``, ``pilot_steps``, ``estimated_s`` (for ``estimated_duration``), ``budget_s`` and,
+    when shortened,
     ``table_duration`` (the horizon of the table row, as the step caps do) and ``budget_capped``."""
     if budget is None or not budget > 0 or budget == float("inf"):
         return config
@@ -192,7 +193,8 @@ def budgeted(name: str, config: dict, dt: float, seed: int, budget: float | None
     steps = min(full.n_steps, PILOT_STEPS)
     pilot = time_config(name, BenchProblem(batch=full.batch, duration=steps * dt, dt=dt, seed=seed), 0.0, 2)
     est = full.trajectory_steps / pilot["rate"]
-    out = dict(config, pilot_rate=pilot["rate"], pilot_steps=steps, estimated_s=est, budget_s=float(budget))
+    out = dict(config, pilot_rate=pilot["rate"], pilot_steps=steps, estimated_s=est, budget_s=float(budget),
+               estimated_duration=config["duration"])  # the horizon estimated (after any step cap)
     if est > budget:
         short = max(steps, int(budget * pilot["rate"] // full.batch))  # never below the pilot
         if short < full.n_steps:
