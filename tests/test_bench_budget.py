@@ -77,7 +77,9 @@ def test_cli_option():
     assert bench.make_settings(baseline_budget=float("inf")).baseline_budget == float("inf")
     with pytest.raises(ConfigError, match="--baseline-budget"):
         bench.make_settings(baseline_budget=0.0)
-    assert "usvjax-env" in bench.FULL.impls  # the sea-on row is in the default list
+    assert "usvjax-env" in bench.FULL.impls  # the sea-on row is in the default list of the full table
+    assert "usvjax-env" not in bench.QUICK.impls  # --quick stays quick
+    assert bench.make_settings(quick=True, impls="usvjax,usvjax-env").impls == ("usvjax", "usvjax-env")
 
 
 def test_budget_after_a_step_cap_names_both():

@@ -67,7 +67,7 @@ class Settings:
     baseline_budget: float | None = 60.0
 
 
-QUICK = Settings()
+QUICK = Settings(impls=tuple(i for i in IMPLEMENTATIONS if i != "usvjax-env"))  # sea row: full table only
 FULL = Settings(
     batches=((1, 60.0), (100, 60.0), (1000, 60.0), (10000, 60.0)),
     scaling_batch=100,

@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
         "would exceed --baseline-budget is timed on a shorter horizon (marked '*').",
     )
     p.add_argument("--quick", action="store_true",
-                   help="B = 1, 100, 1000 at T = 20 s, duration sweep 10/20/40 s at B = 100 (< 2 min)")
+                   help="B = 1, 100, 1000 at T = 20 s, duration sweep 10/20/40 s at B = 100 (< 2 min); without "
+                        "the usvjax-env row unless --impls names it")
     p.add_argument("--batches", default=None, metavar="B[:T],...",
                    help="batch sizes, each optionally with its own duration, e.g. 1,100,1000,100000:10")
     p.add_argument("--duration", type=float, default=None, help="duration [s] for batches without one")
