@@ -184,9 +184,9 @@ def budgeted(name: str, config: dict, dt: float, seed: int, budget: float | None
     most ``budget`` s. The estimate is B x steps / the rate of a pilot run (same B, at most
     ``PILOT_STEPS`` steps, compiled, fastest of two); fixed-step time is linear in the number of
     steps, so the rate measured at the shorter horizon stands for the table's. Adds
-    ``pilot_rate``, ``pilot_steps``, ``estimated_s`` (for ``estimated_duration``), ``budget_s`` and,
-    when shortened,
-    ``table_duration`` (the horizon of the table row, as the step caps do) and ``budget_capped``."""
+    ``pilot_rate``, ``pilot_steps``, ``estimated_s`` (for ``estimated_duration``), ``budget_s``
+    and, when shortened, ``table_duration`` (the horizon of the table row, as the step caps do)
+    and ``budget_capped``."""
     if budget is None or not budget > 0 or budget == float("inf"):
         return config
     full = BenchProblem(batch=config["batch"], duration=config["duration"], dt=dt, seed=seed)

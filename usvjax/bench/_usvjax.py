@@ -5,10 +5,11 @@ Two observers are timed: ``TrackingError`` (e_final and e_rms, the same statisti
 baselines compute: the ratio columns use it) and the full in-scan ``Statistics`` of a study
 (all ``usvjax.metrics.COLUMNS`` plus V6* every step: reported beside it).
 
-``usvjax-env`` is the same engine and the same path with the sea on (``ENV_KINDS``, ``ENV_NUMBERS``: a constant
-0.3 m/s current, an 8 m/s wind with Davenport gusts and a JONSWAP sea of WMO code 2, all from
-``usvjax.model``'s defaults otherwise), to show what the environment costs when it is on; the
-default row has none of it (its program has no op of the environment, ``tests/test_bench_env.py``).
+``usvjax-env`` is the same engine and the same path with the sea on (``ENV_KINDS``,
+``ENV_NUMBERS``: a constant 0.3 m/s current, an 8 m/s wind with Davenport gusts and a JONSWAP sea
+of WMO code 2, ``usvjax.model``'s defaults otherwise), to show what the environment costs when it
+is on; the default row has none of it (no op of its program comes from the environment's
+modules, ``tests/test_bench_env.py``).
 """
 
 from __future__ import annotations
