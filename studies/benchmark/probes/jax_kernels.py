@@ -40,9 +40,10 @@ FREE = {"parameter", "get-tuple-element", "tuple", "bitcast", "constant"}
 
 
 def parse(txt: str) -> dict[str, list[str]]:
-    """computation name -> its instruction lines."""
+    """computation name -> its instruction lines (``/*index=N*/`` comments in tuple shapes
+    removed: their ``=`` would hide the opcode)."""
     comps, cur = {}, None
-    for line in txt.splitlines():
+    for line in re.sub(r"/\*index=\d+\*/", "", txt).splitlines():
         m = re.match(r"^(?:ENTRY )?%([\w.\-]+) .*\{\s*$", line)
         if m:
             cur = comps.setdefault(m.group(1), [])
