@@ -48,7 +48,8 @@ C6 = -1.13596475577881948265e-11
 
 def sincos_libm(x):
     """(sin x, cos x) by ``jnp.sin``/``jnp.cos`` (the platform's functions)."""
-    return jnp.sin(x), jnp.cos(x)
+    c = jnp.cos(x)  # traced first, as the engine always did (the same program, op for op)
+    return jnp.sin(x), c
 
 
 def sincos_poly(x):
