@@ -25,27 +25,27 @@ except ImportError:  # pragma: no cover - numba is optional
     def _jitable(fn):
         return fn
 
-from ..numerics import (  # noqa: E402  (the constants are written once, in usvjax.numerics)
-    C1,
-    C2,
-    C3,
-    C4,
-    C5,
-    C6,
-    INV_PIO2,
-    PIO2_1,
-    PIO2_2,
-    PIO2_3,
-    PIO2_3T,
-    S1,
-    S2,
-    S3,
-    S4,
-    S5,
-    S6,
-)
-
+LIMIT = 1.6470993291652855e06  # 2^20 pi/2: the range where the reduction is exact
+INV_PIO2 = 6.36619772367581382433e-01  # 2/pi
+PIO2_1 = 1.57079632673412561417e00  # first 33 bits of pi/2
+PIO2_2 = 6.07710050630396597660e-11  # next 33 bits
+PIO2_3 = 2.02226624871116645580e-21  # next 33 bits
+PIO2_3T = 8.47842766036889956997e-32  # pi/2 - (PIO2_1 + PIO2_2 + PIO2_3)
 ROUND = 6755399441055744.0  # 1.5 * 2^52: x + ROUND - ROUND rounds x to an integer (|x| < 2^51)
+
+S1 = -1.66666666666666324348e-01  # __kernel_sin
+S2 = 8.33333333332248946124e-03
+S3 = -1.98412698298579493134e-04
+S4 = 2.75573137070700676789e-06
+S5 = -2.50507602534068634195e-08
+S6 = 1.58969099521155010221e-10
+
+C1 = 4.16666666666666019037e-02  # __kernel_cos
+C2 = -1.38888888888741095749e-03
+C3 = 2.48015872894767294178e-05
+C4 = -2.75573143513906633035e-07
+C5 = 2.08757232129817482790e-09
+C6 = -1.13596475577881948265e-11
 
 
 @_jitable

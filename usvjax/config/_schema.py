@@ -67,7 +67,7 @@ class Source:
 
 
 SECTIONS: dict[str, tuple[Source, ...]] = {
-    "simulation": (Source(Structure, ("dt", "duration", "dtype", "trig")), Source(RunSettings),
+    "simulation": (Source(Structure, ("dt", "duration", "dtype")), Source(RunSettings),
                    Source(Params, ("divergence_bound",), traced=True)),
     "options": (Source(ControllerOptions, variant=True),),
     # "reference": the kind and the fields of each reference class (below)

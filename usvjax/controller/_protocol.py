@@ -37,7 +37,6 @@ from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 import jax.numpy as jnp
 
 from ..model import PlantState
-from ..numerics import sincos_libm
 from ..reference import Reference, RefPoint
 
 REQUIRED_OUTPUTS = ("xe", "ye", "psi_e", "psi_d", "tau_u", "tau_r")
@@ -97,8 +96,7 @@ def tracking(reference: Reference, t, t_piece, plant: PlantState, psi_d: str = "
     """Eq. (2)-(4) from the measured state and the reference, the way the paper's controller forms
     them (``psi_d = "atan2"``: four-quadrant (3); ``"arctan"``: the literal arctan). sin/cos(psi_e)
     come from sin/cos(psi) and of psi_d by the angle-difference identities (psi_d depends on t
-    only). ``barrier`` (identity by default) separates the phases for XLA, as in the engine; its
-    ``sincos`` attribute, where it has one, computes sin/cos of the heading (``usvjax.numerics``)."""
+    only). ``barrier`` (identity by default) separates the phases for XLA, as in the engine."""
     bar = barrier or (lambda x: x)
     ref = reference(t, t_piece)
     F = jnp.sqrt(ref.xd_dot**2 + ref.yd_dot**2)  # (4)
@@ -109,8 +107,7 @@ def tracking(reference: Reference, t, t_piece, plant: PlantState, psi_d: str = "
     psi_d_dot = (ref.xd_dot * ref.yd_ddot - ref.yd_dot * ref.xd_ddot) / (F * F)
     F_dot = (ref.xd_dot * ref.xd_ddot + ref.yd_dot * ref.yd_ddot) / F
 
-    sin_psi, cos_psi = getattr(barrier, "sincos", sincos_libm)(plant.psi)  # the engine's choice (Structure.trig)
-    c, s = bar((cos_psi, sin_psi))
+    c, s = bar((jnp.cos(plant.psi), jnp.sin(plant.psi)))
     dx, dy = plant.x - ref.xd, plant.y - ref.yd
     xe = c * dx + s * dy  # (2)
     ye = -s * dx + c * dy  # (2)

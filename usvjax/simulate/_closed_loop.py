@@ -9,7 +9,6 @@ import jax.numpy as jnp
 
 from .. import controller as ctl
 from ..model import DisturbanceState, PlantState, apply_actuators, disturbance
-from ..numerics import sincos_of
 from ..reference import piece_index
 from ._problem import Params, Structure
 from ._rk4 import rk4_step
@@ -67,18 +66,6 @@ def fusion_barrier(tree, t):
     return jax.lax.cond(t >= 0, lambda x: x, same, tree)
 
 
-class Barrier:
-    """The engine's hook handed to a controller's ``evaluate`` as ``barrier``: called on a pytree
-    it is ``fusion_barrier`` at time ``t``; its ``sincos`` is the step's sin/cos of the heading
-    (``Structure.trig``, see ``usvjax.numerics``), read by ``usvjax.controller.tracking``."""
-
-    def __init__(self, t, sincos):
-        self.t, self.sincos = t, sincos
-
-    def __call__(self, tree):
-        return fusion_barrier(tree, self.t)
-
-
 def plant_derivative(structure: Structure, params: Params, plant: PlantState, tau_u, tau_r, tau_w, env=(),
                      cos_psi=None, sin_psi=None) -> PlantState:
     """The vessel's equations of motion under the applied forces, the disturbance ``tau_w`` and,
@@ -100,7 +87,10 @@ def vector_field(structure: Structure, params: Params, t, t_piece, y: OdeState, 
     ``env`` is the environment's values held over the step (see ``usvjax.model.Environment``).
     """
     ctrl, ref = structure.controller, structure.reference
-    bar = Barrier(t, sincos_of(structure.trig))
+
+    def bar(tree):
+        return fusion_barrier(tree, t)
+
     out = ctrl.evaluate(params.gains, params.nominal, ref, t, t_piece, y.plant, y.ctrl, r_dot_prev, barrier=bar)
     out = bar(out)
     # actuators switch (fault window) at the step that contains t_piece, like the reference

@@ -21,7 +21,6 @@ from ..model import (
     PaperVessel,
     VesselParams,
 )
-from ..numerics import TRIG
 from ..reference import PaperReference, Reference
 
 
@@ -43,8 +42,6 @@ class Structure:
     dt: Annotated[float, spec(positive_finite, "s", "RK4 step")] = 0.01
     duration: Annotated[float, spec(positive_finite, "s", "simulated time T (a whole number of steps)")] = 600.0
     dtype: Annotated[str, spec(doc="floating-point precision", choices=("float64", "float32"))] = "float64"
-    trig: Annotated[str, spec(doc="sin/cos of the heading: the platform's, or a <= 1 ulp polynomial that XLA "
-                                  "vectorises (faster; equal to rounding)", choices=TRIG)] = "libm"
     noise_block: int = 32  # random numbers are drawn for this many steps at a time (speed only)
 
     @property

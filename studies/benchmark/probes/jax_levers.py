@@ -7,14 +7,15 @@ alike). Each timed call is the whole compiled scan; compile is excluded. Prints 
 rate and process CPU ns per trajectory-step of each variant, and the largest relative
 difference of e_final / e_rms from the default's (same keys).
 
-Variants: ``trig`` = libm (default) | polynomial (``simulation.trig``).
+Variants (``_variants.py``, patched in this process only): the heading's sin/cos by XLA
+(libm, the engine) or by a <= 1 ulp polynomial that XLA vectorises; the polynomial with the
+engine's fusion barriers removed (XLA then fuses the step into fewer kernels but recomputes).
 
     PYTHONPATH=. python studies/benchmark/probes/jax_levers.py [B] [T] [rounds]
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 import time
@@ -28,19 +29,24 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _timing import machine_load  # noqa: E402
+from _variants import variant  # noqa: E402
 
 from usvjax.bench import _usvjax as row  # noqa: E402  (the bench's own usvjax row)
 from usvjax.bench._problem import BenchProblem  # noqa: E402
 
-VARIANTS = {"libm": {"trig": "libm"}, "polynomial": {"trig": "polynomial"}}
+VARIANTS = {
+    "libm": {"trig": "libm"},
+    "polynomial": {"trig": "polynomial"},
+    "poly, no barriers": {"trig": "polynomial", "barriers": False},
+}
 
 
 def compiled_variant(problem: BenchProblem, changes: dict):
     from usvjax.batch import compile as compile_batch
     from usvjax.metrics import TrackingError
 
-    structure = dataclasses.replace(row.structure(problem), **changes)
-    return compile_batch(structure, row.params(problem), TrackingError())
+    with variant(**changes):
+        return compile_batch(row.structure(problem), row.params(problem), TrackingError())
 
 
 def main() -> int:
@@ -68,7 +74,7 @@ def main() -> int:
             for k in ("e_final", "e_rms")
         )
         print(
-            f"  {name:10s} {B * steps / wall[name] / 1e6:6.2f} M traj-steps/s   "
+            f"  {name:18s} {B * steps / wall[name] / 1e6:6.2f} M traj-steps/s   "
             f"{cpu[name] * 1e9 / (B * steps):6.0f} cpu-ns/traj-step   max rel diff from libm {diff:.1e}"
         )
     print(f"  {machine_load()}")

@@ -8,8 +8,9 @@ batched arrays (``f64[500]``) and on scalars (the reference, which depends on t 
 batched transcendentals apart. Counts are properties of the compiled program, not timings, so
 they do not depend on the machine's load.
 
-Variants: ``simulation.trig`` = libm | polynomial (``usvjax.numerics``), each with the engine's
-fusion barriers and with every barrier made the identity (what XLA's fusion does on its own).
+Variants (``_variants.py``, patched in this process only): the heading's sin/cos by XLA (libm)
+or by a polynomial, each with the engine's fusion barriers and with every barrier made the
+identity (what XLA's fusion does on its own).
 
     PYTHONPATH=. python studies/benchmark/probes/jax_step_profile.py
 """
@@ -17,7 +18,6 @@ fusion barriers and with every barrier made the identity (what XLA's fusion does
 from __future__ import annotations
 
 import collections
-import dataclasses
 import os
 import re
 import sys
@@ -30,6 +30,7 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
+from _variants import variant  # noqa: E402
 from jax_kernels import opcode, parse, thunks  # noqa: E402
 
 from usvjax.batch import compile as compile_batch  # noqa: E402
@@ -83,19 +84,10 @@ def _ops(comps, name, batched_shape, acc):
 
 def profile(trig: str, barriers: bool, batch: int = 1000) -> dict:
     """Counts per step and device for one variant."""
-    import usvjax.simulate._closed_loop as closed_loop  # the engine's barrier (probe only)
-
-    jax.clear_caches()  # the jitted simulate is cached per structure; barriers off is not in its key
-    saved = closed_loop.Barrier.__call__
-    if not barriers:
-        closed_loop.Barrier.__call__ = lambda self, tree: tree
-    try:
-        structure = dataclasses.replace(Structure(duration=1.0), trig=trig)
+    with variant(trig, barriers):
         p = jax.tree.map(lambda x: np.full(batch, x, dtype=np.float64), Params(observer=MetricParams()))
         p = p._replace(key=trajectory_keys(0, np.arange(batch)))
-        compiled, _, _ = compile_batch(structure, p, TrackingError())
-    finally:
-        closed_loop.Barrier.__call__ = saved
+        compiled, _, _ = compile_batch(Structure(duration=1.0), p, TrackingError())
     comps = parse(compiled.as_text())
     per_device = batch // len(jax.devices())
     out = None

@@ -30,40 +30,11 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _timing import best_of, machine_load  # noqa: E402
+from _variants import poly_sincos  # noqa: E402
 
 from usvjax.bench import _sincos as K  # noqa: E402  (constants only)
 
 jax.config.update("jax_enable_x64", True)
-
-
-def poly_sincos(x):
-    """(sin x, cos x) in jnp, the algorithm of ``usvjax.bench._sincos`` (<= 1 ulp for |x| <= 2^20 pi/2)."""
-    fn = jnp.rint(x * K.INV_PIO2)  # XLA folds the (x + 1.5 2^52) - 1.5 2^52 trick away
-    r0 = x - fn * K.PIO2_1
-    w = fn * K.PIO2_2
-    r1 = r0 - w
-    bv = r1 - r0
-    e1 = (r0 - (r1 - bv)) + (-w - bv)
-    w = fn * K.PIO2_3
-    r2 = r1 - w
-    bv = r2 - r1
-    e2 = (r1 - (r2 - bv)) + (-w - bv)
-    tail = (e1 + e2) - fn * K.PIO2_3T
-    r = r2 + tail
-    t = (r2 - r) + tail
-    z = r * r
-    w = z * z
-    v = z * r
-    pr = K.S2 + z * (K.S3 + z * K.S4) + z * w * (K.S5 + z * K.S6)
-    s = r - ((z * (0.5 * t - v * pr) - t) - v * K.S1)
-    pc = z * (K.C1 + z * (K.C2 + z * K.C3)) + w * w * (K.C4 + z * (K.C5 + z * K.C6))
-    hz = 0.5 * z
-    w1 = 1.0 - hz
-    c = w1 + (((1.0 - w1) - hz) + (z * pc - r * t))
-    q = fn.astype(jnp.int64) & 3
-    swap = (q & 1) != 0
-    sa, ca = jnp.where(swap, c, s), jnp.where(swap, s, c)
-    return jnp.where((q & 2) != 0, -sa, sa), jnp.where(((q + 1) & 2) != 0, -ca, ca)
 
 
 OPS = {
