@@ -149,6 +149,11 @@ def positive_or_inf(v):
     return None if v > 0 else "must be > 0 (inf = no limit)"
 
 
+@_says("< 0 (-inf: none)")
+def negative_or_inf(v):
+    return None if v < 0 else "must be < 0 (-inf = no astern limit)"
+
+
 @_says("finite numbers")
 def triples(v):
     """Every entry of a ``Triples`` value finite (its shape is checked by the config loader)."""

@@ -11,14 +11,7 @@ from typing import Annotated, NamedTuple
 
 import jax.numpy as jnp
 
-from ..fields import finite, non_negative_finite, positive_or_inf, spec
-
-
-def _astern(v):
-    return None if v < 0 else "must be < 0 (-inf = no astern limit)"
-
-
-_astern.text = "< 0 (-inf: none)"
+from ..fields import finite, negative_or_inf, non_negative_finite, positive_or_inf, spec
 
 
 class ActuatorParams(NamedTuple):
@@ -34,7 +27,8 @@ class ActuatorParams(NamedTuple):
     tau_r_max: Annotated[float, spec(positive_or_inf, "N m", "yaw moment limit (inf: none)")] = float("inf")
     tau_u_min: Annotated[
         float,
-        spec(_astern, "N", "astern surge force limit, in addition to -tau_u_max (-inf: none)", hidden_default=True),
+        spec(negative_or_inf, "N", "astern surge force limit, in addition to -tau_u_max (-inf: none)",
+             hidden_default=True),
     ] = float("-inf")
     fault_start: Annotated[float, spec(finite, "s", "start of the thruster-fault window")] = 0.0
     fault_end: Annotated[float, spec(finite, "s", "end of the fault window (>= fault_start)")] = 0.0
