@@ -3,13 +3,20 @@
 * The default set-up (paper vessel, no sea) gives main's numbers bit for bit: the statistics of a
   20 s, two-trajectory default run recorded from main at 0baa0d9 on the project's CPU machine
   (x86-64, XLA CPU, float64) with ``usvjax.batch.run``; the same run of this branch matched all
-  33 columns exactly there.
+  33 columns exactly there. Since 2026-12-16 the default engine is XLA:CPU's multi-output fusion
+  without FMA (``usvjax.runtime``): its numbers are recorded the same way (``MULTI_OUTPUT``, within
+  1.1e-14 of 0baa0d9's), and ``USVJAX_XLA_FUSION=xla`` still gives 0baa0d9's bit for bit.
 * A constant current of speed 0 gives the no-current numbers bit for bit (nu - 0 = nu).
 * Every sea number is traced (new values, no compile) and a trajectory's result does not depend on
   its batch (its sea noise comes from its key and the step index).
 """
 
 from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
 
 import jax
 import numpy as np
@@ -33,6 +40,20 @@ MAIN_0BAA0D9 = {
     "V_max": ["0x1.739b5afc08ac6p-5", "0x1.71246fa35590ep-5"],
 }
 
+MULTI_OUTPUT = {
+    "e_final": ["0x1.4921601c3b110p-3", "0x1.48d9eb506b175p-3"],
+    "e_rms": ["0x1.ccccfbfb7dc0ap-4", "0x1.cc2ff514da09bp-4"],
+    "e_max": ["0x1.4921601c3b110p-3", "0x1.48d9eb506b175p-3"],
+    "psi_e_rms": ["0x1.517107b3d399fp-9", "0x1.735b03bd666b5p-9"],
+    "tau_u_max": ["0x1.233c159e81c46p+6", "0x1.2054a2e0a8d09p+6"],
+    "tau_r_max": ["0x1.1bc0356273776p+1", "0x1.383ed8d62a1cap+1"],
+    "tau_u_tv": ["0x1.8d6c96653ff20p+5", "0x1.9237a94869eb4p+5"],
+    "effort": ["0x1.79342298c5dd6p+16", "0x1.7864e69ebdfeap+16"],
+    "V_final": ["0x1.679db059f7e2ap-5", "0x1.64e7bf0b8d828p-5"],
+    "V_max": ["0x1.739b5afc08ac7p-5", "0x1.71246fa35590dp-5"],
+}
+"""The same run with the default engine since 2026-12-16 (multi-output fusion, no FMA), this machine."""
+
 SEA = {"simulation": {"duration": 10.0}, "current": {"kind": "gauss_markov", "speed": 0.3},
        "wind": {"kind": "gusts", "speed": 6.0, "direction": 45.0}, "waves": {"kind": "jonswap", "hs": 0.3, "tp": 3.0}}
 
@@ -54,9 +75,31 @@ def default20():
 
 
 @pytest.mark.slow
-def test_default_set_up_bit_for_bit_as_main(default20):
-    for c, want in MAIN_0BAA0D9.items():
+def test_default_set_up_bit_for_bit_as_recorded(default20):
+    for c, want in MULTI_OUTPUT.items():
         assert [float(x).hex() for x in default20[c]] == want, c
+
+
+XLA_ENGINE = """
+import json, sys
+import usvjax
+usvjax.runtime.configure()
+sys.path.insert(0, sys.argv[1])
+import test_sea_closed_loop as T
+got = T._run({"simulation": {"duration": 20.0}})
+print(json.dumps({c: [float(x).hex() for x in got[c]] for c in T.MAIN_0BAA0D9}))
+"""
+
+
+@pytest.mark.slow
+def test_xla_fusion_gives_the_previous_engine_bit_for_bit():
+    """``USVJAX_XLA_FUSION=xla`` (XLA's default fusion, with FMA): main at 0baa0d9's numbers."""
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    env.update(USVJAX_XLA_FUSION="xla", USVJAX_HOST_DEVICES="1")
+    out = subprocess.run([sys.executable, "-c", XLA_ENGINE, os.path.dirname(__file__)], capture_output=True,
+                         text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == MAIN_0BAA0D9
 
 
 @pytest.mark.slow

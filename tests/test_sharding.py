@@ -23,7 +23,7 @@ SCRIPT = textwrap.dedent(
     from usvjax import config as cfg
     from usvjax.batch import prepare, run, trajectory_keys
     from usvjax.metrics import Statistics
-    usvjax.runtime.enable_float64()
+    usvjax.runtime.configure()  # float64 and the fusion settings of every usvjax process (this one: 2 devices)
     assert len(jax.devices()) == 2, jax.devices()
     r = cfg.resolve({"simulation": {"duration": 8.0}})
     st = cfg.build_structure(r.values)

@@ -319,13 +319,18 @@ def test_current_drift_matches_solve_ivp_and_reaches_the_current(kind):
 
 @pytest.mark.parametrize("kind", ["cybership2", "otter", "paper"])
 def test_zero_current_equals_no_current_bit_for_bit(kind):
+    """A zero current adds exact zeros to the model's arithmetic. Evaluated op by op (no jit):
+    compiled, XLA:CPU contracts multiplies and adds into FMAs kernel by kernel, so two
+    different programs may round a product differently in the last bit (the engine-level
+    equality is ``test_sea_closed_loop``'s)."""
     vessel, coeffs, _ = VESSELS[kind]
     rng = np.random.default_rng(2)
     for _ in range(4):
         s = PlantState(*rng.normal(size=6))
         args = (coeffs, VesselParams(), ONE, s, 1.5, -0.4, jnp.asarray([0.3, -0.2, 0.1]))
-        a = jax.jit(lambda *z: vessel.rhs(*z))(*args)
-        b = jax.jit(lambda *z: vessel.rhs(*z, jnp.zeros(2)))(*args)
+        with jax.disable_jit():
+            a = vessel.rhs(*args)
+            b = vessel.rhs(*args, jnp.zeros(2))
         assert [float(x) for x in a] == [float(x) for x in b]
 
 

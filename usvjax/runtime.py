@@ -7,7 +7,17 @@ Importing usvjax changes nothing global. ``configure()`` does, before JAX's back
   ``auto`` = one per core), so a CPU batch is sharded over every core (``XLA_FLAGS`` naming the
   count wins);
 * compile cache: the persistent compilation cache in ``USVJAX_CACHE_DIR`` (default
-  ``~/.cache/usvjax/jax``; ``off`` disables it), so a second run of a variant loads its program.
+  ``~/.cache/usvjax/jax``; ``off`` disables it), so a second run of a variant loads its program;
+* fusion: ``USVJAX_XLA_FUSION`` = ``multi-output`` (default) adds XLA:CPU's multi-output fusion
+  (``--xla_backend_extra_options=xla_cpu_use_multi_output_fusion``) and, on x86-64, code without
+  FMA (``--xla_cpu_max_isa=AVX``) to ``XLA_FLAGS``. XLA then fuses without duplicating shared
+  work (the engine drops its fusion barriers, ``usvjax.simulate.fusion_barrier``): the step is
+  ~1.7x faster on a CPU. Without FMA every multiply and add is rounded on its own, so a number
+  does not depend on how XLA groups operations into kernels, which multi-output fusion does
+  differently for different batch shapes (with FMA contraction, batch size and device count
+  would change last bits). ``xla`` leaves XLA's default fusion and ISA: the engine of before
+  2026-12-16, bit for bit. The two differ in the last bits: ``studies/benchmark/README.md``,
+  "Multi-output fusion".
 
 A float64 run in a process where float64 is off fails with ``Float64Unavailable`` (see
 ``require_dtype``) instead of silently running in float32.
@@ -16,6 +26,7 @@ A float64 run in a process where float64 is off fails with ``Float64Unavailable`
 from __future__ import annotations
 
 import os
+import platform
 from pathlib import Path
 
 from .errors import UsageError
@@ -23,6 +34,14 @@ from .errors import UsageError
 HOST_DEVICES_ENV = "USVJAX_HOST_DEVICES"
 CACHE_ENV = "USVJAX_CACHE_DIR"
 DEFAULT_CACHE = Path.home() / ".cache" / "usvjax" / "jax"
+FUSION_ENV = "USVJAX_XLA_FUSION"
+FUSION_MODES = ("multi-output", "xla")
+DEFAULT_FUSION = "multi-output"
+MULTI_OUTPUT_FUSION = "xla_cpu_use_multi_output_fusion"
+"""The XLA:CPU backend option (an entry of ``--xla_backend_extra_options``) that turns on
+multi-output fusion and turns off duplicating producers into several fusions."""
+NO_FMA = "--xla_cpu_max_isa=AVX"
+"""XLA:CPU's code without FMA instructions (x86-64), so LLVM cannot contract a multiply and an add."""
 
 
 class RuntimeSetupError(UsageError):
@@ -53,14 +72,50 @@ def cache_dir() -> Path | None:
     return None if c.strip().lower() == "off" else Path(c)
 
 
+def fusion_mode(value: str | None = None) -> str:
+    """The fusion ``USVJAX_XLA_FUSION`` asks for: ``multi-output`` (default) or ``xla``."""
+    want = (os.environ.get(FUSION_ENV, DEFAULT_FUSION) if value is None else value).strip().lower()
+    if want not in FUSION_MODES:
+        raise RuntimeSetupError(f"{FUSION_ENV} must be one of {', '.join(FUSION_MODES)}, got {want!r}")
+    return want
+
+
+def with_multi_output_fusion(flags: str) -> str:
+    """``flags`` (an ``XLA_FLAGS`` value) with ``MULTI_OUTPUT_FUSION`` among its backend extra
+    options (added to an ``--xla_backend_extra_options`` already there, else as a new flag) and,
+    on x86-64, ``NO_FMA`` unless the flags name an ISA already."""
+    words = flags.split()
+    if MULTI_OUTPUT_FUSION not in flags:
+        key = "--xla_backend_extra_options="
+        at = [i for i, w in enumerate(words) if w.startswith(key)]
+        if at:
+            rest = words[at[0]][len(key):]
+            words[at[0]] = f"{key}{MULTI_OUTPUT_FUSION}" + (f",{rest}" if rest else "")
+        else:
+            words.append(f"{key}{MULTI_OUTPUT_FUSION}")
+    if "xla_cpu_max_isa" not in flags and platform.machine().lower() in ("x86_64", "amd64"):
+        words.append(NO_FMA)
+    return " ".join(words)
+
+
+def multi_output_fusion() -> bool:
+    """Whether this process's ``XLA_FLAGS`` turn on XLA:CPU's multi-output fusion (read when the
+    engine traces; XLA reads the flags once, when its backend starts)."""
+    return MULTI_OUTPUT_FUSION in os.environ.get("XLA_FLAGS", "")
+
+
 def configure(float64: bool = True) -> None:
     """Set up this process for usvjax (see the module docstring). Settings that need JAX's
-    backend not to have started yet (host devices) only take effect if it has not."""
+    backend not to have started yet (host devices, fusion) only take effect if it has not."""
     flags = os.environ.get("XLA_FLAGS", "")
     if "xla_force_host_platform_device_count" not in flags:
         n = host_devices()
         if n > 1:
-            os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+            flags = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    if fusion_mode() == "multi-output" and not _backend_started():
+        flags = with_multi_output_fusion(flags)
+    if flags != os.environ.get("XLA_FLAGS", ""):
+        os.environ["XLA_FLAGS"] = flags
     import jax
 
     if float64:
@@ -73,6 +128,14 @@ def configure(float64: bool = True) -> None:
             jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
         except (OSError, AttributeError):  # read-only home or an old jax: run without the cache
             pass
+
+
+def _backend_started() -> bool:
+    """Whether JAX's backends have been initialised in this process (XLA_FLAGS are then fixed)."""
+    import sys
+
+    xb = sys.modules.get("jax._src.xla_bridge")
+    return xb is not None and xb.backends_are_initialized()
 
 
 def enable_float64() -> None:

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 from .. import controller as ctl
 from ..model import DisturbanceState, PlantState, apply_actuators, disturbance
 from ..reference import piece_index
+from ..runtime import multi_output_fusion
 from ._problem import Params, Structure
 from ._rk4 import rk4_step
 
@@ -59,7 +60,13 @@ def fusion_barrier(tree, t):
     RK4 step became ~30x the program's trigonometry). ``lax.optimization_barrier`` is removed
     before fusion on CPU; a conditional is not, and under ``vmap`` a cond whose predicate is
     unbatched stays a conditional. Values pass through unchanged (bit for bit).
+
+    With XLA:CPU's multi-output fusion on (``usvjax.runtime``, the CLI's default) XLA never
+    duplicates a producer, so the barrier is the identity: the step then compiles to ~100
+    kernels of ~600 operations per trajectory instead of ~150 of ~620 (``studies/benchmark``).
     """
+    if multi_output_fusion():
+        return tree
     def same(x):  # a different but equivalent branch, so XLA cannot merge the two away
         return jax.tree.map(lambda a: a * 1 if jnp.issubdtype(a.dtype, jnp.floating) else a, x)
 

@@ -1,0 +1,44 @@
+"""The fusion settings ``usvjax.runtime.configure`` gives a process (``USVJAX_XLA_FUSION``)."""
+
+from __future__ import annotations
+
+import os
+import platform
+
+import pytest
+
+from usvjax import runtime
+from usvjax.runtime import MULTI_OUTPUT_FUSION, NO_FMA, RuntimeSetupError, fusion_mode, with_multi_output_fusion
+
+X86 = platform.machine().lower() in ("x86_64", "amd64")
+
+
+def test_mode_default_and_values():
+    assert fusion_mode("multi-output") == "multi-output"
+    assert fusion_mode(" XLA ") == "xla"
+    with pytest.raises(RuntimeSetupError, match="USVJAX_XLA_FUSION must be one of multi-output, xla, got 'fast'"):
+        fusion_mode("fast")
+
+
+def test_flags_added_once_and_merged_into_existing_extra_options():
+    f = with_multi_output_fusion("--xla_force_host_platform_device_count=2")
+    assert f.split()[0] == "--xla_force_host_platform_device_count=2"
+    assert f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION}" in f.split()
+    assert (NO_FMA in f.split()) == X86
+    assert with_multi_output_fusion(f) == f  # idempotent
+    merged = with_multi_output_fusion("--xla_backend_extra_options=foo=1 --xla_cpu_max_isa=AVX2")
+    assert merged.split() == [f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION},foo=1", "--xla_cpu_max_isa=AVX2"]
+
+
+def test_this_process_runs_the_default_engine():
+    """The test session is configured as the CLI is (conftest): multi-output fusion on, so the
+    engine's fusion barriers are the identity (no conditional is traced for them)."""
+    assert runtime.multi_output_fusion()
+    assert MULTI_OUTPUT_FUSION in os.environ["XLA_FLAGS"]
+    import jax
+    import jax.numpy as jnp
+
+    from usvjax.simulate import fusion_barrier
+
+    jaxpr = jax.make_jaxpr(lambda x: fusion_barrier(x * 2.0, jnp.float64(1.0)))(jnp.ones(3))
+    assert "cond" not in str(jaxpr)
