@@ -42,3 +42,15 @@ def test_this_process_runs_the_default_engine():
 
     jaxpr = jax.make_jaxpr(lambda x: fusion_barrier(x * 2.0, jnp.float64(1.0)))(jnp.ones(3))
     assert "cond" not in str(jaxpr)
+
+
+def test_outputs_record_the_mode_and_a_study_resumes_only_under_it(tmp_path):
+    from usvjax.config import ConfigError, xla_fusion
+    from usvjax.study import build_study, check_directory
+
+    study = build_study({"sweep": {"axes": {"controller.k1": [1.0, 2.0]}}})
+    assert xla_fusion() == "multi-output"
+    check_directory(tmp_path, study, {"config_hash": study.config_hash, "xla_fusion": "multi-output"})
+    check_directory(tmp_path, study, {"config_hash": study.config_hash})  # written before the key existed
+    with pytest.raises(ConfigError, match="computed with USVJAX_XLA_FUSION=xla, this process runs multi-output"):
+        check_directory(tmp_path, study, {"config_hash": study.config_hash, "xla_fusion": "xla"})

@@ -9,15 +9,17 @@ compared row by row:
 * float columns: the largest relative difference |a - b| / max(|a|, |b|) over rows where both
   are finite (0 where both are 0), the number of rows above 1e-9, and whether NaN/inf sit in
   the same rows;
-* bool and integer columns: the rows that differ (an outcome that flipped at a threshold); for
-  every flipped ``converged`` the trajectory's margin to its bands (e_final - band,
-  |psi_e(T)| - psi_band) is printed, to show whether it is marginal.
+* bool and integer columns: the rows that differ (an outcome that flipped at a threshold);
+* every trajectory above 1e-9 is listed with its outcome, e_final, psi_e(T) and max |psi_e| under
+  both engines, and counted apart when its heading error reached the +-pi wrap of eq. (3)
+  (max |psi_e| >= 3 rad), where the control law is discontinuous and a last-bit difference can
+  send the vessel along the other branch.
 
     PYTHONPATH=. python studies/benchmark/fusion_accuracy.py --out out/fusion configs/uncertainty.toml \\
         configs/gain_grid.toml [--set simulation.duration=100 ...]
 
 Prints one Markdown table row per config and study table (``trajectories``/``summary``); exits 1
-if a float column differs by more than 1e-9 relative in a row where neither outcome flipped.
+if a trajectory that never came to the +-pi wrap differs by more than 1e-9 relative.
 """
 
 from __future__ import annotations
@@ -54,43 +56,53 @@ def _study_dir(root: Path) -> Path:
     return d
 
 
+WRAP = 3.0
+"""A trajectory whose heading error reached |psi_e| >= WRAP rad came to the +-pi wrap of eq. (3),
+where the control law jumps: a last-bit difference there can pick the other branch."""
+
+
+def _rel(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per-row relative difference; NaN on one side only counts as 1, NaN on both as 0."""
+    den = np.maximum(np.abs(x), np.abs(y))
+    with np.errstate(invalid="ignore"):
+        d = np.where(den > 0, np.abs(x - y) / np.where(den > 0, den, 1.0), 0.0)
+    d = np.where(np.isnan(x) & np.isnan(y), 0.0, d)
+    d = np.where(np.isinf(x) & (x == y), 0.0, d)
+    return np.where(np.isnan(x) ^ np.isnan(y), 1.0, np.nan_to_num(d, nan=1.0))
+
+
 def compare(a: pd.DataFrame, b: pd.DataFrame) -> dict:
+    """Row-by-row differences of two equal-shaped tables (see the module docstring)."""
     assert list(a.columns) == list(b.columns) and len(a) == len(b)
-    worst, worst_col, over, nan_ok, flips = 0.0, "", 0, True, {}
+    worst = np.zeros(len(a))
+    worst_col = np.full(len(a), "", dtype=object)
+    flips = {}
     for c in a.columns:
         x, y = a[c].to_numpy(), b[c].to_numpy()
         if x.dtype.kind == "f":
-            fx, fy = np.isfinite(x), np.isfinite(y)
-            if not (np.array_equal(fx, fy) and np.array_equal(np.isnan(x), np.isnan(y))
-                    and np.array_equal(x[~fx & ~np.isnan(x)], y[~fy & ~np.isnan(y)])):
-                nan_ok = False
-            m = fx & fy
-            den = np.maximum(np.abs(x[m]), np.abs(y[m]))
-            rel = np.where(den > 0, np.abs(x[m] - y[m]) / np.where(den > 0, den, 1.0), 0.0)
-            if rel.size and rel.max() > worst:
-                worst, worst_col = float(rel.max()), c
-            over += int((rel > TOL).sum())
-        elif x.dtype.kind in "biu":
-            d = int((x != y).sum())
-            if d:
-                flips[c] = d
-        elif not np.array_equal(x.astype(str), y.astype(str)):
-            flips[c] = int((x.astype(str) != y.astype(str)).sum())
-    return {"rows": len(a), "max_rel": worst, "max_rel_col": worst_col, "over_tol": over,
-            "nan_same_rows": nan_ok, "flips": flips}
+            d = _rel(x, y)
+            worst_col = np.where(d > worst, c, worst_col)
+            worst = np.maximum(worst, d)
+        elif (x != y).any() if x.dtype.kind in "biu" else not np.array_equal(x.astype(str), y.astype(str)):
+            flips[c] = int((x != y).sum())
+    wrap = np.zeros(len(a), dtype=bool)
+    if "psi_e_max" in a:
+        wrap = (a["psi_e_max"].to_numpy() >= WRAP) | (b["psi_e_max"].to_numpy() >= WRAP)
+    over = worst > TOL
+    rest = worst[~wrap]
+    return {"rows": len(a), "max_rel": float(worst.max(initial=0.0)),
+            "max_rel_col": str(worst_col[int(np.argmax(worst))]) if len(a) else "",
+            "over": int(over.sum()), "over_not_wrap": int((over & ~wrap).sum()), "wrap": int(wrap.sum()),
+            "max_rel_not_wrap": float(rest.max(initial=0.0)), "flips": flips, "over_rows": np.nonzero(over)[0]}
 
 
-def margins(a: pd.DataFrame, b: pd.DataFrame) -> list[str]:
-    """For each trajectory whose ``converged`` differs: its distance to the bands."""
+def details(a: pd.DataFrame, b: pd.DataFrame, rows) -> list[str]:
+    """The rows above the tolerance: outcome, e_final and the heading error's extremes, both engines."""
     out = []
-    if "converged" not in a:
-        return out
-    idx = np.nonzero(a["converged"].to_numpy() != b["converged"].to_numpy())[0]
-    for i in idx:
-        row = {k: a[k].iloc[i] for k in ("e_final", "psi_e_final") if k in a}
-        row2 = {k: b[k].iloc[i] for k in row}
-        out.append(f"row {i}: xla {row} converged={a['converged'].iloc[i]}; multi-output {row2} "
-                   f"converged={b['converged'].iloc[i]}")
+    for i in rows:
+        f = {k: (a[k].iloc[i], b[k].iloc[i]) for k in ("converged", "e_final", "psi_e_final", "psi_e_max") if k in a}
+        out.append(f"row {i}: " + ", ".join(f"{k} {x:.6g} / {y:.6g}" if k != "converged" else f"{k} {x} / {y}"
+                                            for k, (x, y) in f.items()))
     return out
 
 
@@ -102,9 +114,9 @@ def main(argv=None) -> int:
     ap.add_argument("--compare-only", action="store_true", help="compare what OUT already holds")
     args = ap.parse_args(argv)
     bad = 0
-    print("| config | table | rows | max rel. diff | in column | rows > 1e-9 | NaN in same rows | flipped "
-          "| wall s xla / m-o |")
-    print("|---|---|--:|--:|---|--:|---|---|---|")
+    print("| config | table | rows | max rel. diff | in column | rows > 1e-9 | of them at the +-pi wrap "
+          "| max rel. diff, rows off the wrap | flipped | wall s xla / m-o |")
+    print("|---|---|--:|--:|---|--:|--:|--:|---|---|")
     for cfg in args.configs:
         out = Path(args.out) / Path(cfg).stem
         walls = {m: float("nan") for m in MODES} if args.compare_only else run(cfg, out, args.sets)
@@ -115,14 +127,17 @@ def main(argv=None) -> int:
             a, b = (pd.read_parquet(dirs[m] / path) for m in MODES)
             r = compare(a, b)
             if table == "trajectories":
-                notes = margins(a, b)
-                bad += r["over_tol"] if not r["flips"] else 0
+                notes = details(a, b, r["over_rows"])
+                bad += r["over_not_wrap"]
             flips = ", ".join(f"{k} {v}" for k, v in r["flips"].items()) or "none"
+            traj = table == "trajectories"
+            wrap = f"{r['over'] - r['over_not_wrap']} (of {r['wrap']})" if traj else "-"
+            rest = f"{r['max_rel_not_wrap']:.1e}" if traj else "-"
             print(f"| {Path(cfg).stem} | {table} | {r['rows']} | {r['max_rel']:.1e} | {r['max_rel_col']} | "
-                  f"{r['over_tol']} | {'yes' if r['nan_same_rows'] else 'NO'} | {flips} | "
+                  f"{r['over']} | {wrap} | {rest} | {flips} | "
                   f"{walls['xla']:.0f} / {walls['multi-output']:.0f} |", flush=True)
         for n in notes:
-            print(f"    flipped: {n}")
+            print(f"    {Path(cfg).stem}: {n}")
     return 1 if bad else 0
 
 

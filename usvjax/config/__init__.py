@@ -21,7 +21,7 @@ from ._load import (
     suggest,
 )
 from ._overrides import apply_overrides, key_parts, parse_override
-from ._provenance import config_hash, device_kind, git_commit, git_dirty, now, provenance, versions
+from ._provenance import config_hash, device_kind, git_commit, git_dirty, now, provenance, versions, xla_fusion
 from ._schema import (
     FIELDS,
     PARAMS_FIELDS,
@@ -85,4 +85,5 @@ __all__ = [
     "suggest",
     "versions",
     "vessel_fields",
+    "xla_fusion",
 ]

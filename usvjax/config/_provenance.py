@@ -56,6 +56,15 @@ def versions() -> dict:
     }
 
 
+def xla_fusion() -> str:
+    """The engine's fusion in this process (``usvjax.runtime``): ``multi-output`` or ``xla``. The
+    two agree to rounding, not bit for bit, so outputs record it and a study resumes only under
+    the mode it started with."""
+    from ..runtime import multi_output_fusion
+
+    return "multi-output" if multi_output_fusion() else "xla"
+
+
 def device_kind() -> str:
     import jax
 
@@ -72,7 +81,8 @@ def provenance(resolved: Resolved, config: dict | None = None, **extra) -> dict:
     d = resolved.to_dict() if config is None else config
     meta = {
         "config": d, "config_hash": config_hash(d), "versions": versions(), "git_commit": git_commit(),
-        "git_dirty": git_dirty(), "device": device_kind(), "dtype": resolved.values["simulation.dtype"],
+        "git_dirty": git_dirty(), "device": device_kind(), "xla_fusion": xla_fusion(),
+        "dtype": resolved.values["simulation.dtype"],
         "dt": resolved.values["simulation.dt"], "duration": resolved.values["simulation.duration"],
         "created": now(),
     }

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..config import ConfigError, now, provenance
+from ..config import ConfigError, now, provenance, xla_fusion
 from ._compute import compute_chunk, n_samples, recorded
 from ._errors import DamagedFile
 from ._layout import (
@@ -97,6 +97,13 @@ def check_directory(root: Path, study: Study, old: dict | None = None) -> None:
     the directory's facts (``_existing_meta``; read here when not given)."""
     if old is None:
         old, _ = _existing_meta(root)
+    if old is not None and old.get("xla_fusion") not in (None, xla_fusion()):
+        raise ConfigError(
+            "",
+            f"{root} was computed with USVJAX_XLA_FUSION={old['xla_fusion']}, this process runs "
+            f"{xla_fusion()}: their rows differ in the last bits; resume with USVJAX_XLA_FUSION="
+            f"{old['xla_fusion']}, or use --fresh to start again",
+        )
     if old is None or old.get("config_hash") == study.config_hash:
         return
     oc = json.loads(json.dumps(old.get("config", {}), default=str))

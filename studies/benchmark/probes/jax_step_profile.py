@@ -12,7 +12,12 @@ Variants (``_variants.py``, patched in this process only): the heading's sin/cos
 or by a polynomial, each with the engine's fusion barriers and with every barrier made the
 identity (what XLA's fusion does on its own).
 
+The fusion mode is the process's (``USVJAX_XLA_FUSION``): under the default ``multi-output``
+the engine's barriers are already the identity, so both barrier rows count the same program;
+``USVJAX_XLA_FUSION=xla`` counts the previous engine (XLA's duplicating fusion).
+
     PYTHONPATH=. python studies/benchmark/probes/jax_step_profile.py
+    USVJAX_XLA_FUSION=xla PYTHONPATH=. python studies/benchmark/probes/jax_step_profile.py
 """
 
 from __future__ import annotations
@@ -106,7 +111,10 @@ def profile(trig: str, barriers: bool, batch: int = 1000) -> dict:
 
 
 def main() -> int:
-    print(f"jax {jax.__version__}, {len(jax.devices())} host devices; per step and device (500 trajectories):")
+    from usvjax.runtime import fusion_mode
+
+    print(f"jax {jax.__version__}, {len(jax.devices())} host devices, fusion {fusion_mode()}; "
+          "per step and device (500 trajectories):")
     for trig in ("libm", "polynomial"):
         for barriers in (True, False):
             c = profile(trig, barriers)
