@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import subprocess
 import sys
 
@@ -91,15 +92,29 @@ print(json.dumps({c: [float(x).hex() for x in got[c]] for c in T.MAIN_0BAA0D9}))
 """
 
 
-@pytest.mark.slow
-def test_xla_fusion_gives_the_previous_engine_bit_for_bit():
-    """``USVJAX_XLA_FUSION=xla`` (XLA's default fusion, with FMA): main at 0baa0d9's numbers."""
+def _xla_engine(xla_flags: str | None) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
     env.update(USVJAX_XLA_FUSION="xla", USVJAX_HOST_DEVICES="1")
+    if xla_flags:
+        env["XLA_FLAGS"] = xla_flags
     out = subprocess.run([sys.executable, "-c", XLA_ENGINE, os.path.dirname(__file__)], capture_output=True,
                          text=True, env=env, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == MAIN_0BAA0D9
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_xla_fusion_gives_the_previous_engine_bit_for_bit():
+    """``USVJAX_XLA_FUSION=xla`` (XLA's default fusion, with FMA): main at 0baa0d9's numbers."""
+    assert _xla_engine(None) == MAIN_0BAA0D9
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="--xla_cpu_max_isa=AVX is x86")
+def test_default_engine_is_the_previous_program_without_fma_bit_for_bit():
+    """The default's numbers do not depend on how XLA fuses: the previous engine's program (XLA's
+    duplicating fusion, the barriers) compiled without FMA gives them bit for bit."""
+    assert _xla_engine("--xla_cpu_max_isa=AVX") == MULTI_OUTPUT
 
 
 @pytest.mark.slow

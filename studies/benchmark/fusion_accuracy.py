@@ -1,10 +1,10 @@
 """Accuracy of the multi-output-fusion engine against the previous one, over named studies.
 
-For each config, ``usvjax sweep`` runs twice in fresh processes, once with
+For each config, ``usvjax sweep`` runs in fresh processes once per mode (``MODES``):
 ``USVJAX_XLA_FUSION=xla`` (XLA's default fusion with the engine's fusion barriers: the engine
-before 2026-12-16, bit for bit) and once with ``multi-output`` (the default since), into
-``OUT/xla`` and ``OUT/multi-output``; then every column of ``trajectories`` and ``summary`` is
-compared row by row:
+before 2026-12-16, bit for bit), ``multi-output`` (the default since) and the control
+``xla-nofma`` (the previous engine without FMA), into ``OUT/<config>/<mode>``; then every column
+of ``trajectories`` and ``summary`` of each mode is compared row by row with ``xla``'s:
 
 * float columns: the largest relative difference |a - b| / max(|a|, |b|) over rows where both
   are finite (0 where both are 0), the number of rows above 1e-9, and whether NaN/inf sit in
@@ -18,8 +18,12 @@ compared row by row:
     PYTHONPATH=. python studies/benchmark/fusion_accuracy.py --out out/fusion configs/uncertainty.toml \\
         configs/gain_grid.toml [--set simulation.duration=100 ...]
 
-Prints one Markdown table row per config and study table (``trajectories``/``summary``); exits 1
-if a trajectory that never came to the +-pi wrap differs by more than 1e-9 relative.
+Trajectories fall in three classes: converged under both engines and never at the +-pi wrap
+(where the controller works: these must agree), at the wrap, and not converged (unstable,
+chattering or diverging runs, where any last-bit difference grows). Prints one Markdown table
+row per config, mode and table (``trajectories``/``summary``) and lists the rows above 1e-9
+(converged ones first); exits 1 if a converged trajectory off the wrap differs by more than
+1e-9 relative between ``xla`` and ``multi-output``.
 """
 
 from __future__ import annotations
@@ -34,14 +38,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-MODES = ("xla", "multi-output")
+MODES = {
+    "xla": {"USVJAX_XLA_FUSION": "xla"},
+    "multi-output": {"USVJAX_XLA_FUSION": "multi-output"},
+    "xla-nofma": {"USVJAX_XLA_FUSION": "xla", "XLA_FLAGS": "--xla_cpu_max_isa=AVX"},
+}
+"""Each mode's environment. ``xla-nofma`` is the control: the previous engine compiled without
+FMA, i.e. the same program rounded differently, which shows how far last-bit differences alone
+carry in each study."""
 TOL = 1e-9
 
 
-def run(config: str, out: Path, sets: list[str]) -> dict[str, float]:
+def run(config: str, out: Path, sets: list[str], modes) -> dict[str, float]:
     walls = {}
-    for mode in MODES:
-        env = dict(os.environ, USVJAX_XLA_FUSION=mode, USVJAX_CACHE_DIR="off")
+    for mode in modes:
+        env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "USVJAX_XLA_FUSION")}
+        env.update(MODES[mode], USVJAX_CACHE_DIR="off")
         cmd = [sys.executable, "-m", "usvjax", "sweep", config, "--out", str(out / mode), "--fresh"]
         for s in sets:
             cmd += ["--set", s]
@@ -51,9 +63,10 @@ def run(config: str, out: Path, sets: list[str]) -> dict[str, float]:
     return walls
 
 
-def _study_dir(root: Path) -> Path:
-    (d,) = [p for p in root.iterdir() if (p / "summary.parquet").exists()]
-    return d
+def _study_dir(root: Path) -> Path | None:
+    """The finished study under ``root`` (None: none yet)."""
+    found = [p for p in root.iterdir() if (p / "summary.parquet").exists()] if root.is_dir() else []
+    return found[0] if len(found) == 1 else None
 
 
 WRAP = 3.0
@@ -88,21 +101,39 @@ def compare(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     wrap = np.zeros(len(a), dtype=bool)
     if "psi_e_max" in a:
         wrap = (a["psi_e_max"].to_numpy() >= WRAP) | (b["psi_e_max"].to_numpy() >= WRAP)
+    good = ~wrap
+    if "converged" in a:
+        good &= a["converged"].to_numpy().astype(bool) & b["converged"].to_numpy().astype(bool)
     over = worst > TOL
-    rest = worst[~wrap]
-    return {"rows": len(a), "max_rel": float(worst.max(initial=0.0)),
-            "max_rel_col": str(worst_col[int(np.argmax(worst))]) if len(a) else "",
-            "over": int(over.sum()), "over_not_wrap": int((over & ~wrap).sum()), "wrap": int(wrap.sum()),
-            "max_rel_not_wrap": float(rest.max(initial=0.0)), "flips": flips, "over_rows": np.nonzero(over)[0]}
+    return {
+        "rows": len(a),
+        "max_rel": float(worst.max(initial=0.0)),
+        "max_rel_col": str(worst_col[int(np.argmax(worst))]) if len(a) else "",
+        "over": int(over.sum()),
+        "wrap": int(wrap.sum()),
+        "over_wrap": int((over & wrap).sum()),
+        "good": int(good.sum()),
+        "over_good": int((over & good).sum()),
+        "max_rel_good": float(worst[good].max(initial=0.0)),
+        "over_other": int((over & ~wrap & ~good).sum()),
+        "other": int((~wrap & ~good).sum()),
+        "flips": flips,
+        "over_rows": np.nonzero(over)[0],
+        "good_over_rows": np.nonzero(over & good)[0],
+        "worst": worst,
+        "worst_col": worst_col,
+    }
 
 
-def details(a: pd.DataFrame, b: pd.DataFrame, rows) -> list[str]:
-    """The rows above the tolerance: outcome, e_final and the heading error's extremes, both engines."""
+def details(a: pd.DataFrame, b: pd.DataFrame, r: dict, rows) -> list[str]:
+    """Rows: the column that differs most (relative and absolute), outcome, e_final and the
+    heading error's extremes, both engines."""
     out = []
     for i in rows:
+        c = r["worst_col"][i]
         f = {k: (a[k].iloc[i], b[k].iloc[i]) for k in ("converged", "e_final", "psi_e_final", "psi_e_max") if k in a}
-        out.append(f"row {i}: " + ", ".join(f"{k} {x:.6g} / {y:.6g}" if k != "converged" else f"{k} {x} / {y}"
-                                            for k, (x, y) in f.items()))
+        vals = ", ".join(f"{k} {x:.6g} / {y:.6g}" if k != "converged" else f"{k} {x} / {y}" for k, (x, y) in f.items())
+        out.append(f"row {i}: {c} {a[c].iloc[i]:.6g} / {b[c].iloc[i]:.6g} (relative {r['worst'][i]:.1e}); {vals}")
     return out
 
 
@@ -111,33 +142,59 @@ def main(argv=None) -> int:
     ap.add_argument("configs", nargs="+")
     ap.add_argument("--out", default="out/fusion")
     ap.add_argument("--set", action="append", default=[], dest="sets")
+    ap.add_argument(
+        "--modes",
+        default="xla,multi-output,xla-nofma",
+        help="comma-separated, the first is the one compared against (default: %(default)s)",
+    )
     ap.add_argument("--compare-only", action="store_true", help="compare what OUT already holds")
+    ap.add_argument("--keep", action="store_true", help="run only the modes OUT holds no study of")
+    ap.add_argument("--details", type=int, default=8, help="trajectories listed per comparison (default 8)")
     args = ap.parse_args(argv)
+    modes = args.modes.split(",")
+    base, others = modes[0], modes[1:]
     bad = 0
-    print("| config | table | rows | max rel. diff | in column | rows > 1e-9 | of them at the +-pi wrap "
-          "| max rel. diff, rows off the wrap | flipped | wall s xla / m-o |")
-    print("|---|---|--:|--:|---|--:|--:|--:|---|---|")
+    print(
+        f"| config | {base} against | table | rows | max rel. diff | rows > 1e-9 | converged, off the wrap: "
+        "rows, > 1e-9, max rel. diff | at the +-pi wrap: rows, > 1e-9 | not converged: rows, > 1e-9 "
+        "| flipped | wall s |"
+    )
+    print("|---|---|---|--:|--:|--:|---|---|---|---|---|")
     for cfg in args.configs:
         out = Path(args.out) / Path(cfg).stem
-        walls = {m: float("nan") for m in MODES} if args.compare_only else run(cfg, out, args.sets)
-        dirs = {m: _study_dir(out / m) for m in MODES}
-        notes = []
-        for table in ("trajectories", "summary"):
-            path = "trajectories" if table == "trajectories" else "summary.parquet"
-            a, b = (pd.read_parquet(dirs[m] / path) for m in MODES)
-            r = compare(a, b)
-            if table == "trajectories":
-                notes = details(a, b, r["over_rows"])
-                bad += r["over_not_wrap"]
-            flips = ", ".join(f"{k} {v}" for k, v in r["flips"].items()) or "none"
-            traj = table == "trajectories"
-            wrap = f"{r['over'] - r['over_not_wrap']} (of {r['wrap']})" if traj else "-"
-            rest = f"{r['max_rel_not_wrap']:.1e}" if traj else "-"
-            print(f"| {Path(cfg).stem} | {table} | {r['rows']} | {r['max_rel']:.1e} | {r['max_rel_col']} | "
-                  f"{r['over']} | {wrap} | {rest} | {flips} | "
-                  f"{walls['xla']:.0f} / {walls['multi-output']:.0f} |", flush=True)
-        for n in notes:
-            print(f"    {Path(cfg).stem}: {n}")
+        if args.compare_only:
+            modes_here = [m for m in modes if _study_dir(out / m) is not None]
+            walls = {m: float("nan") for m in modes_here}
+        else:
+            modes_here = modes
+            todo = [m for m in modes if not (args.keep and _study_dir(out / m) is not None)]
+            walls = {m: float("nan") for m in modes} | run(cfg, out, args.sets, todo)
+        dirs = {m: _study_dir(out / m) for m in modes_here}
+        for other in [m for m in others if m in dirs]:
+            notes = []
+            for table in ("trajectories", "summary"):
+                path = "trajectories" if table == "trajectories" else "summary.parquet"
+                a, b = (pd.read_parquet(dirs[m] / path) for m in (base, other))
+                r = compare(a, b)
+                flips = ", ".join(f"{k} {v}" for k, v in r["flips"].items()) or "none"
+                if table == "trajectories":
+                    rows = list(r["good_over_rows"]) + [i for i in r["over_rows"] if i not in set(r["good_over_rows"])]
+                    notes = details(a, b, r, rows[: args.details])
+                    if other == "multi-output":
+                        bad += r["over_good"]
+                    split = (
+                        f"{r['good']}, {r['over_good']}, {r['max_rel_good']:.1e} | "
+                        f"{r['wrap']}, {r['over_wrap']} | {r['other']}, {r['over_other']}"
+                    )
+                else:
+                    split = "- | - | -"
+                print(
+                    f"| {Path(cfg).stem} | {other} | {table} | {r['rows']} | {r['max_rel']:.1e} | {r['over']} | "
+                    f"{split} | {flips} | {walls[base]:.0f} / {walls[other]:.0f} |",
+                    flush=True,
+                )
+            for n in notes:
+                print(f"    {Path(cfg).stem}, {base} / {other}: {n}")
     return 1 if bad else 0
 
 

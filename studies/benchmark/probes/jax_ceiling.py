@@ -60,9 +60,11 @@ def main() -> int:
     ndev = len(jax.devices())
     flags = os.environ.get("XLA_FLAGS", "")
     print(f"jax {jax.__version__}, {ndev} host devices, XLA_FLAGS={flags!r}, {machine_load()}")
-    print(f"B = {batch}, {n_ops} elementwise ops per element and step, {fusions} fusions in the program: "
-          f"{wall / STEPS * 1e6:.1f} us per step, {wall * ndev * 1e9 / (STEPS * batch * n_ops):.3f} core-ns per op, "
-          f"{batch * STEPS / wall / 1e6:.1f} M element-steps/s")
+    print(
+        f"B = {batch}, {n_ops} elementwise ops per element and step, {fusions} fusions in the program: "
+        f"{wall / STEPS * 1e6:.1f} us per step, {wall * ndev * 1e9 / (STEPS * batch * n_ops):.3f} core-ns per op, "
+        f"{batch * STEPS / wall / 1e6:.1f} M element-steps/s"
+    )
     return 0
 
 

@@ -61,11 +61,18 @@ def main() -> int:
         for name, env in MODES.items():
             e = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "USVJAX_XLA_FUSION")}
             e.update(env)
-            out = subprocess.run([sys.executable, __file__, "--child", str(batch), str(duration)], env=e,
-                                 capture_output=True, text=True, check=True).stdout.split()
+            out = subprocess.run(
+                [sys.executable, __file__, "--child", str(batch), str(duration)],
+                env=e,
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.split()
             rate, cpu_ns, comp = out[-3:]
-            print(f"  round {r + 1}  {name:17s} {float(rate):6.2f} M traj-steps/s  {cpu_ns:>5s} cpu-ns  "
-                  f"compile {comp} s", flush=True)
+            print(
+                f"  round {r + 1}  {name:17s} {float(rate):6.2f} M traj-steps/s  {cpu_ns:>5s} cpu-ns  compile {comp} s",
+                flush=True,
+            )
     print(f"load average {os.getloadavg()[0]:.2f}")
     return 0
 
