@@ -12,7 +12,7 @@ Importing usvjax changes nothing global. ``configure()`` does, before JAX's back
   (``--xla_backend_extra_options=xla_cpu_use_multi_output_fusion``) and, on x86-64, code without
   FMA (``--xla_cpu_max_isa=AVX``) to ``XLA_FLAGS``. XLA then fuses without duplicating shared
   work (the engine drops its fusion barriers, ``usvjax.simulate.fusion_barrier``): the step is
-  ~1.7x faster on a CPU. Without FMA every multiply and add is rounded on its own, so a number
+  ~1.6x faster on a CPU. Without FMA every multiply and add is rounded on its own, so a number
   does not depend on how XLA groups operations into kernels, which multi-output fusion does
   differently for different batch shapes (with FMA contraction, batch size and device count
   would change last bits). ``xla`` leaves XLA's default fusion and ISA: the engine of before
