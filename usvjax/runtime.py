@@ -104,6 +104,12 @@ def multi_output_fusion() -> bool:
     return MULTI_OUTPUT_FUSION in os.environ.get("XLA_FLAGS", "")
 
 
+def active_fusion() -> str:
+    """The fusion mode this process's engine runs under (``FUSION_MODES``): ``multi-output`` when
+    ``XLA_FLAGS`` hold multi-output fusion, else ``xla`` (also for a process never configured)."""
+    return "multi-output" if multi_output_fusion() else "xla"
+
+
 def configure(float64: bool = True) -> None:
     """Set up this process for usvjax (see the module docstring). Settings that need JAX's
     backend not to have started yet (host devices, fusion) only take effect if it has not."""

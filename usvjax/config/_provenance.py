@@ -60,9 +60,9 @@ def xla_fusion() -> str:
     """The engine's fusion in this process (``usvjax.runtime``): ``multi-output`` or ``xla``. The
     two agree to rounding, not bit for bit, so outputs record it and a study resumes only under
     the mode it started with."""
-    from ..runtime import multi_output_fusion
+    from ..runtime import active_fusion
 
-    return "multi-output" if multi_output_fusion() else "xla"
+    return active_fusion()
 
 
 def device_kind() -> str:

@@ -67,6 +67,7 @@ def fusion_barrier(tree, t):
     """
     if multi_output_fusion():
         return tree
+
     def same(x):  # a different but equivalent branch, so XLA cannot merge the two away
         return jax.tree.map(lambda a: a * 1 if jnp.issubdtype(a.dtype, jnp.floating) else a, x)
 
