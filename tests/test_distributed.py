@@ -187,6 +187,27 @@ def test_worker_killed_mid_study(ref, cluster, tmp_path):
     assert killed in before and killed not in now_pids and len(now_pids) == 2
 
 
+def test_a_restarted_worker_is_configured_before_any_task(cluster):
+    """The nanny's new process gets the configuration from the cluster's worker plugin, so a
+    task that does not configure its process (a user's own task) still runs in float64."""
+    client = cluster.client
+    workers = client.scheduler_info(n_workers=-1)["workers"]
+    name = sorted(w["name"] for w in workers.values())[0]
+    old_pid = client.run(os.getpid, workers=[next(a for a, w in workers.items() if w["name"] == name)])
+    assert client.restart_workers([name], timeout=120) == {name: "OK"}
+
+    def probe():
+        import jax
+
+        from usvjax.study import _distributed
+
+        return os.getpid(), jax.config.jax_enable_x64, _distributed._CONFIGURED
+
+    addr = next(a for a, w in client.scheduler_info(n_workers=-1)["workers"].items() if w["name"] == name)
+    pid, x64, configured = client.run(probe, workers=[addr])[addr]
+    assert pid not in old_pid.values() and x64 and configured
+
+
 def test_failing_chunk_stops_and_keeps_finished_parts(ref, cluster, tmp_path):
     client = cluster.client
     client.run(lambda: os.environ.pop("USVJAX_TEST_BAD_CALLS", None))

@@ -15,10 +15,14 @@ workers need no shared filesystem and the parts are bit for bit those of a local
   scheduler run the chunk again elsewhere (``distributed.scheduler.allowed-failures`` times, after
   which the task fails with ``KilledWorker``); an exception raised by a chunk (a bug, a bad
   config) is not retried: the study stops with that error after writing every chunk that had
-  already finished, so a later run (local or on a cluster) resumes from there.
+  already finished, so a later run (local or on a cluster) resumes from there. A chunk whose
+  result was lost with its worker before the client fetched it (its future goes ``lost``) is
+  computed again too, and the client waits for it.
 - Processes: ``--workers N`` starts a ``distributed.LocalCluster`` of N spawned (not forked: JAX
   is multithreaded) single-threaded worker processes, each with one XLA host device and XLA's
-  multi-threaded Eigen off, so N workers use about N cores. On a GPU machine each local worker
+  multi-threaded Eigen off, so N workers use about N cores. A worker plugin configures every
+  local worker process when it starts (float64, fusion, compilation cache), the ones the nanny
+  starts in place of a dead worker included. On a GPU machine each local worker
   is given one device (``CUDA_VISIBLE_DEVICES``, ``N`` defaults to the number of GPUs).
 """
 
@@ -116,6 +120,21 @@ def compute_chunk(study: Study, chunk: Chunk):
     return _compute(_worker_study(study), chunk)
 
 
+def configure_worker_plugin():
+    """A worker plugin for a local cluster: every worker process, the ones the nanny starts in
+    place of a dead worker included, is configured (float64, fusion, cache) before its first task,
+    whatever the task function is."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class ConfigureWorker(WorkerPlugin):
+        name = "usvjax-configure"
+
+        def setup(self, worker):
+            _configure_worker()
+
+    return ConfigureWorker()
+
+
 def pin_device_plugin(n_devices: int):
     """A worker plugin for a local GPU cluster: worker ``i`` sees only GPU ``i % n_devices``
     (set before the worker's first task starts JAX's backend)."""
@@ -200,6 +219,7 @@ class DaskExecutor:
                 if self.workers > gpus:
                     self.say(f"dask: {self.workers} workers share {gpus} GPU(s); one worker per GPU is best")
                 self.client.register_plugin(pin_device_plugin(gpus))
+            self.client.register_plugin(configure_worker_plugin())
         else:
             try:
                 self.client = distributed.Client(self.scheduler, timeout=self.timeout)
@@ -231,20 +251,31 @@ class DaskExecutor:
         }
         try:
             for fut in distributed.as_completed(list(futures)):
-                ch = futures.pop(fut)
-                if fut.status == "finished":
-                    df, rec_df = fut.result()
-                    fut.release()
-                    yield ch, df, rec_df
+                ch = futures.pop(fut, None)
+                if ch is None:  # already yielded, while stopping on another chunk's error
                     continue
                 if fut.status == "cancelled":
                     raise RuntimeError(f"the Dask task of part {ch.part} was cancelled")
+                # finished, or "lost"/"pending" when the worker that held the result died after
+                # computing it: result() then waits for the scheduler to compute it again elsewhere
+                try:
+                    df, rec_df = fut.result()
+                except Exception as exc:  # noqa: BLE001 - the chunk's own error, raised below
+                    error = exc
+                else:
+                    fut.release()
+                    yield ch, df, rec_df
+                    continue
                 # an error: keep what is already finished, then stop with the chunk's own error
+                # (KilledWorker after repeated worker loss)
                 for other in [f for f, c in futures.items() if f.status == "finished"]:
                     c = futures.pop(other)
-                    df, rec_df = other.result()
+                    try:
+                        df, rec_df = other.result()
+                    except Exception:  # noqa: BLE001 - lost since; the first error is the one raised
+                        continue
                     yield c, df, rec_df
-                fut.result()  # raises the task's exception (KilledWorker after repeated worker loss)
+                raise error
         finally:
             if futures:
                 client.cancel(list(futures))
