@@ -15,6 +15,8 @@ only, by ~1e-15, that is this effect.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -25,7 +27,7 @@ import usvjax  # noqa: F401
 from usvjax.controller import Gains
 from usvjax.metrics import COLUMNS, Statistics
 from usvjax.model import DisturbanceParams, MassDampingScale
-from usvjax.simulate import InitialOffset, cast_params, simulate, trajectory_key
+from usvjax.simulate import InitialOffset, RecordSpec, cast_params, simulate, trajectory_key
 
 
 def _assert_rows_equal(got, want, idx, exact=True, cols=COLUMNS):
@@ -116,3 +118,53 @@ def test_trajectory_key_depends_on_seed_and_index_only(seed_change):
     assert a.dtype == np.uint32 and a.shape == (2,)
     assert not np.array_equal(a, b)
     np.testing.assert_array_equal(a, np.asarray(row(3).key))
+
+
+@pytest.mark.slow
+def test_sub_batches_equal_one_call_bit_for_bit(stats8, rows8):
+    """A batch run as consecutive sub-batches (the last one padded) gives every row, statistics
+    and records, bit for bit as one call does."""
+    rec = RecordSpec(channels=("e", "tau_r"), every=500)
+    one, rec_one = usvjax.batch.run(UNI60, batch(rows8), Statistics(), rec, sub_batch=None)
+    _assert_rows_equal(one, stats8, range(8))
+    st, rec_sub = usvjax.batch.run(UNI60, batch(rows8[:7]), Statistics(), rec, sub_batch=2)
+    assert -(-7 // (2 * len(usvjax.batch.devices_for(7)))) >= 2  # it did split
+    _assert_rows_equal(st, stats8, range(7))
+    for c in rec.channels:
+        np.testing.assert_array_equal(rec_sub[c], rec_one[c][:7], err_msg=c)
+
+
+def test_sub_batches_are_equal_and_in_order(monkeypatch):
+    """The split: equal sub-batches of at most ``sub_batch`` rows per device, a multiple of the
+    device count, the last one padded, the rows put back in order."""
+    from usvjax.batch import _run
+
+    calls = []
+
+    def fake(structure, params, observer, record, devs, rows=0):
+        n = int(np.shape(params.key)[0])
+        calls.append((n, rows, len(devs)))
+        first = np.asarray(params.observer.band)  # each row's own number comes back as its statistic
+        return {"e_final": first}, (None if record is None else {"e": first[:, None]})
+
+    monkeypatch.setattr(_run, "_run_once", fake)
+    devs = jax.local_devices()[:1] * 2  # two "devices" (only counted by the split)
+    p = batch([row(0, observer=row(0).observer._replace(band=float(i))) for i in range(11)])
+    obs = SimpleNamespace(columns=("e_final",))
+    st, rec = usvjax.batch.run(UNI60, p, obs, RecordSpec(channels=("e",), every=1), devices=devs, sub_batch=2)
+    assert calls == [(4, 4, 2), (4, 4, 2), (3, 4, 2)]  # 11 rows: 3 calls of 4 (one padding row)
+    np.testing.assert_array_equal(st["e_final"], np.arange(11.0))
+    np.testing.assert_array_equal(rec["e"][:, 0], np.arange(11.0))
+    calls.clear()
+    usvjax.batch.run(UNI60, p, obs, devices=devs, sub_batch=3)  # 11 rows, <= 6 per call: 2 calls of 6
+    assert calls == [(6, 6, 2), (5, 6, 2)]
+    calls.clear()
+    usvjax.batch.run(UNI60, p, obs, devices=devs, sub_batch=None)
+    assert calls == [(11, 0, 2)]
+    calls.clear()
+    monkeypatch.setitem(_run.SUB_BATCH, "cpu", 3)  # "auto" (the default): the platform's size
+    usvjax.batch.run(UNI60, p, obs, devices=devs)
+    assert calls == [(6, 6, 2), (5, 6, 2)]
+    for bad in (1, 2.5, "big"):
+        with pytest.raises(ValueError, match="sub_batch must be >= 2"):
+            usvjax.batch.run(UNI60, p, obs, devices=devs, sub_batch=bad)

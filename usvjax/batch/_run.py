@@ -9,45 +9,79 @@ from ..runtime import require_dtype
 from ..simulate import Observer, Params, RecordSpec, Structure, batch_size, cast_params, pad_batch, shard_params
 from ..simulate import simulate as _simulate
 
+# Rows per device in one call of the compiled scan, per platform (``sub_batch="auto"``); a larger
+# batch runs as consecutive equal sub-batches. On CPU one call of 50 000 rows per device streams
+# every step's arrays through memory instead of cache: at B = 100 000, 2048 per device ran
+# 1.28-1.43x the one call, 1024 and 4096 less (studies/benchmark/README.md, "Sub-batches").
+# No limit elsewhere (a GPU wants the whole batch at once; not measured).
+SUB_BATCH = {"cpu": 2048}
 
-def prepare(params: Params, dtype, devices=None) -> tuple[Params, int]:
-    """Pad a batch so each device holds the same number (>= 2) of trajectories, cast it to
-    ``dtype`` and place it on the devices. Returns the params and the original batch size.
 
-    ``devices`` defaults to all local devices, as many as give each at least two rows (XLA
-    compiles a batch of one into different, scalar code: padding keeps rows bit-identical).
-    """
-    B = batch_size(params)
-    devs = list(devices) if devices is not None else jax.local_devices()[: max(1, B // 2)]
-    params, B = pad_batch(params, len(devs), minimum=2 * len(devs))
+def devices_for(B: int, devices=None) -> list:
+    """The devices a batch of ``B`` rows runs on: ``devices``, or as many local devices as give
+    each at least two rows (XLA compiles a batch of one into different, scalar code)."""
+    return list(devices) if devices is not None else jax.local_devices()[: max(1, B // 2)]
+
+
+def prepare(params: Params, dtype, devices=None, rows: int = 0) -> tuple[Params, int]:
+    """Pad a batch so each device holds the same number (>= 2) of trajectories, and at least
+    ``rows`` in all, cast it to ``dtype`` and place it on the devices (see ``devices_for``).
+    Returns the params and the original batch size."""
+    devs = devices_for(batch_size(params), devices)
+    params, B = pad_batch(params, len(devs), minimum=max(rows, 2 * len(devs)))
     params = cast_params(params, dtype)
     if len(devs) > 1:
         params = shard_params(params, devs)
     return params, B
 
 
-def run(structure: Structure, params: Params, observer: Observer, record: RecordSpec | None = None,
-        devices=None) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
-    """Simulate a batch; returns ``(stats, records)`` as dicts of NumPy arrays.
-
-    ``params`` leaves have a leading axis B. ``stats[name]`` has shape ``(B,)`` for each name in
-    ``observer.columns``; ``records[channel]`` has shape ``(B, n_records)``, or ``records`` is
-    None without ``record``. The batch is split over ``devices`` (see ``prepare``); a row does
-    not depend on the device count, the batch size or its position in the batch.
-    """
-    require_dtype(structure.jnp_dtype)
-    params, B = prepare(params, structure.jnp_dtype, devices)
+def _run_once(structure, params, observer, record, devs, rows=0):
+    params, B = prepare(params, structure.jnp_dtype, devs, rows)
     res, recs = _simulate(structure, params, observer, record)
     stats = {c: np.asarray(res[c])[:B] for c in observer.columns}
     recs = None if recs is None else {c: np.asarray(v)[:B] for c, v in recs.items()}
     return stats, recs
 
 
+def run(structure: Structure, params: Params, observer: Observer, record: RecordSpec | None = None,
+        devices=None, sub_batch: int | str | None = "auto",
+        ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+    """Simulate a batch; returns ``(stats, records)`` as dicts of NumPy arrays.
+
+    ``params`` leaves have a leading axis B. ``stats[name]`` has shape ``(B,)`` for each name in
+    ``observer.columns``; ``records[channel]`` has shape ``(B, n_records)``, or ``records`` is
+    None without ``record``. The batch is split over ``devices`` (see ``prepare``); a batch of
+    more than ``sub_batch`` rows per device runs as consecutive, equal sub-batches of at most
+    that size (``"auto"``: ``SUB_BATCH`` of the devices' platform; None: one call). A row does
+    not depend on the device count, the batch size, the sub-batch size or its position in the
+    batch.
+    """
+    require_dtype(structure.jnp_dtype)
+    B = batch_size(params)
+    devs = devices_for(B, devices)
+    if sub_batch == "auto":
+        sub_batch = SUB_BATCH.get(devs[0].platform)
+    if sub_batch is not None and (not isinstance(sub_batch, int) or sub_batch < 2):
+        raise ValueError(f'sub_batch must be >= 2 rows per device, "auto" or None, got {sub_batch!r}')
+    calls = 1 if sub_batch is None else -(-B // (sub_batch * len(devs)))
+    if calls == 1:
+        return _run_once(structure, params, observer, record, devs)
+    # equal sub-batches, each a multiple of the device count: under one row per device and call is padding
+    per_call = -(-B // calls)
+    size = -(-per_call // len(devs)) * len(devs)
+    params = jax.tree.map(np.asarray, params)
+    parts = [_run_once(structure, jax.tree.map(lambda x, lo=lo: x[lo:lo + size], params), observer, record, devs,
+                       rows=size) for lo in range(0, B, size)]
+    stats = {c: np.concatenate([s[c] for s, _ in parts]) for c in observer.columns}
+    recs = None if record is None else {c: np.concatenate([r[c] for _, r in parts]) for c in parts[0][1]}
+    return stats, recs
+
+
 def compile(structure: Structure, params: Params, observer: Observer, record: RecordSpec | None = None,  # noqa: A001
             devices=None):
-    """Ahead-of-time version of ``run`` (for timing compile and run apart): returns
-    ``(compiled, prepared_params, B)``; ``compiled(prepared_params)`` gives the raw
-    ``(results, records)`` of the padded batch (its first B rows are the batch's)."""
+    """Ahead-of-time version of ``run`` for one call (for timing compile and run apart; no
+    sub-batches): returns ``(compiled, prepared_params, B)``; ``compiled(prepared_params)`` gives
+    the raw ``(results, records)`` of the padded batch (its first B rows are the batch's)."""
     require_dtype(structure.jnp_dtype)
     params, B = prepare(params, structure.jnp_dtype, devices)
     return _simulate.lower(structure, params, observer, record).compile(), params, B
