@@ -252,7 +252,7 @@ class DaskExecutor:
         try:
             for fut in distributed.as_completed(list(futures)):
                 ch = futures.pop(fut, None)
-                if ch is None:  # already yielded, while stopping on another chunk's error
+                if ch is None:  # defensive: a future handed over twice
                     continue
                 if fut.status == "cancelled":
                     raise RuntimeError(f"the Dask task of part {ch.part} was cancelled")
