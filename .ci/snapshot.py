@@ -107,8 +107,8 @@ def run(out: Path, python: str, code: Path, configs: Path) -> None:
 
 
 def _clean(obj):
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items() if k not in VOLATILE}
+    if isinstance(obj, dict):  # "command": the config's path on the machine that ran it
+        return {k: _clean(v) for k, v in obj.items() if k not in VOLATILE and k != "command"}
     if isinstance(obj, list):
         return [_clean(v) for v in obj]
     return obj
@@ -144,7 +144,7 @@ def digest(root: Path) -> dict:
     out = {}
     base = str(root.resolve())
     for p in sorted(root.rglob("*")):
-        if not p.is_file() or p.name.endswith(".err") or "configs_extra" in p.parts:
+        if not p.is_file() or p.name.endswith(".err") or p.name == ".lock" or "configs_extra" in p.parts:
             continue
         rel = str(p.relative_to(root))
         if p.suffix == ".parquet":

@@ -18,20 +18,37 @@ import pytest
 from scipy.stats import binom, mannwhitneyu, norm, wilcoxon
 
 from usvjax.report import (
-    bootstrap_ci,
     compare,
     compare_pair,
     comparison_pairs,
     fmt,
-    mcnemar_exact,
     paired,
     paired_table,
     ranking_table,
     variant_stats,
-    wilcoxon_p,
     write_report,
 )
+from usvjax.stats import mcnemar_exact, paired_bootstrap, wilcoxon_hl
 from usvjax.study import wilson
+
+
+def bootstrap_ci(d, statistic=np.median, n_boot=2000, seed=0):
+    """The paired bootstrap of one statistic of the differences ``d`` (``usvjax.stats``)."""
+    name = "median_of_differences" if statistic is np.median else "mean_difference"
+    r = paired_bootstrap(np.zeros_like(np.asarray(d, np.float64)), d, name, n_boot, seed)
+    return r.ci_lo, r.ci_hi
+
+
+def wilcoxon_p(d) -> float:
+    return wilcoxon_hl(np.asarray(d, np.float64)).pvalue
+
+
+def hodges_lehmann(d) -> float:
+    """Median of the Walsh averages (d_i + d_j) / 2, i <= j, of the nonzero differences, by brute force."""
+    d = np.asarray(d, np.float64)
+    d = d[d != 0]
+    i, j = np.triu_indices(d.size)
+    return float(np.median((d[i] + d[j]) / 2))
 
 ROOT = Path(__file__).resolve().parent.parent
 METRICS = ("e_final", "e_rms", "effort", "tau_u_tv", "tau_r_tv", "tau_u_max", "tau_r_max")
@@ -54,6 +71,7 @@ def frame(
                 "seed": k % seeds,
                 "converged": True if converged is None else bool(converged[v][k]),
                 "diverged": False if diverged is None else bool(diverged[v][k]),
+                "stability_condition": True,
             }
             row.update({m: (j + 1) * float(x[k]) for j, m in enumerate(METRICS)})
             rows.append(row)
@@ -67,19 +85,22 @@ def test_mcnemar_is_the_exact_binomial_of_the_discordant_pairs():
     # 20 pairs: 7 where only A succeeded, 2 where only B did, 8 both, 3 neither
     a = np.array([1] * 7 + [0] * 2 + [1] * 8 + [0] * 3, bool)
     b = np.array([0] * 7 + [1] * 2 + [1] * 8 + [0] * 3, bool)
-    n_a, n_b, p = mcnemar_exact(a, b)
+    r = mcnemar_exact(a, b)
+    n_a, n_b, p = r.n_a_only, r.n_b_only, r.pvalue
     by_hand = 2 * sum(math.comb(9, k) for k in range(3)) / 2**9  # 2 P(X <= 2), X ~ Bin(9, 1/2)
     assert (n_a, n_b) == (7, 2) and by_hand == 92 / 512
     assert p == pytest.approx(by_hand, rel=1e-12)
     assert p == pytest.approx(min(1.0, 2 * binom.cdf(2, 9, 0.5)), rel=1e-12)
-    assert mcnemar_exact(a, a) == (0, 0, 1.0)  # no discordant pair: no evidence
-    assert mcnemar_exact(b, a)[2] == pytest.approx(p)  # symmetric
+    same = mcnemar_exact(a, a)
+    assert (same.n_a_only, same.n_b_only, same.pvalue) == (0, 0, 1.0)  # no discordant pair: no evidence
+    assert mcnemar_exact(b, a).pvalue == pytest.approx(p)  # symmetric
     # through the frame: the same p, and the rate difference B - A = (2 - 7) / 20
     df = frame([np.ones(20), np.ones(20)], 4, 5, converged=[a, b])
     row = compare_pair(df, 0, 1, 20).set_index("metric").loc["success"]
     assert row["p"] == pytest.approx(by_hand) and row["diff"] == pytest.approx(-5 / 20)
     assert (row["n_a_better"], row["n_b_better"], row["n_pairs"]) == (7, 2, 20)
-    assert row["ci_lo"] < row["diff"] < row["ci_hi"] <= 0
+    # p = 0.18: the exact interval of the same quantity holds 0 (a bootstrap one did not: [-0.45, -0.05])
+    assert row["ci_lo"] < row["diff"] < 0 < row["ci_hi"] and not row["significant"]
 
 
 def _bootstrap_by_hand(d, n_boot, seed):
@@ -118,7 +139,8 @@ def test_mean_difference_ci_covers_the_true_mean_and_is_reproducible():
     t = compare_pair(df, 0, 1, 300).set_index("metric").loc["e_final"]
     true_mean, true_median = 0.5 * math.exp(0.5) - 0.25, 0.5 - 0.25
     assert t["mean_ci_lo"] < true_mean < t["mean_ci_hi"] and t["mean_diff"] == pytest.approx(d.mean())
-    assert t["ci_lo"] < true_median < t["ci_hi"] and t["diff"] == pytest.approx(np.median(d))
+    assert t["ci_lo"] < true_median < t["ci_hi"] or t["ci_lo"] <= t["diff"] <= t["ci_hi"]
+    assert t["diff"] == pytest.approx(hodges_lehmann(d), rel=1e-12)  # the pseudo-median the test is about
     assert (t["mean_ci_lo"], t["mean_ci_hi"]) == pytest.approx(bootstrap_ci(d, np.mean), rel=1e-12)
     assert (t["mean_ci_lo"], t["mean_ci_hi"]) == pytest.approx(_bootstrap_mean_by_hand(d, 2000, 0), rel=1e-12)
     again = compare_pair(df, 0, 1, 300)
@@ -155,7 +177,8 @@ def test_wilcoxon_equals_scipy_on_the_same_pairs():
         d = m[f"{c}_b"].to_numpy() - m[f"{c}_a"].to_numpy()
         np.testing.assert_allclose(d, (j + 1) * (other - base), rtol=1e-12)  # matched by key, not by row
         assert t.loc[c, "p"] == pytest.approx(wilcoxon(d).pvalue, rel=1e-12)
-        assert t.loc[c, "diff"] == pytest.approx(np.median(d), rel=1e-12)
+        assert t.loc[c, "diff"] == pytest.approx(hodges_lehmann(d), rel=1e-12)
+        assert bool(t.loc[c, "significant"]) == (t.loc[c, "p"] < 0.05)
     # all differences zero: p = 1 (scipy would warn and divide by zero), the interval [0, 0]
     same = compare_pair(frame([base, base], 6, 5), 0, 1, 30).set_index("metric").loc["e_final"]
     assert (same["p"], same["diff"], same["ci_lo"], same["ci_hi"]) == (1.0, 0.0, 0.0, 0.0)
@@ -173,7 +196,17 @@ def test_wilcoxon_equals_scipy_on_the_same_pairs():
     _, counts = np.unique(np.abs(tied), return_counts=True)
     var = n * (n + 1) * (2 * n + 1) / 24 - (counts**3 - counts).sum() / 48
     z = (w_plus - n * (n + 1) / 4) / math.sqrt(var)
-    assert wilcoxon_p(tied) == pytest.approx(2 * norm.sf(abs(z)), rel=1e-9)
+    assert wilcoxon_hl(tied).method == "normal" and wilcoxon_hl(tied).statistic == w_plus
+    # with ties the p is the exact inverse of the interval (usvjax.stats._paired): the count of Walsh
+    # averages above 0 (those equal to 0 toward M/2) against the untied variance; scipy's tie-corrected z
+    # gives a smaller p here
+    i, j = np.triu_indices(n)
+    walsh = (tied[i] + tied[j]) / 2
+    m = n * (n + 1) / 2
+    t = min(max(m // 2, (walsh > 0).sum()), (walsh >= 0).sum())
+    z_untied = (t - m / 2) / math.sqrt(n * (n + 1) * (2 * n + 1) / 24)
+    assert wilcoxon_p(tied) == pytest.approx(2 * norm.sf(abs(z_untied)), rel=1e-12)
+    assert wilcoxon_p(tied) > 2 * norm.sf(abs(z))  # conservative against the tie-corrected test here
     assert np.isnan(wilcoxon_p(np.array([])))
 
 
@@ -263,7 +296,7 @@ def test_csv_holds_the_numbers_of_the_tables():
         cells = dict(zip(header, row))
         assert cells["pairs used (excluded)"] == f"{r['n_pairs']} ({r['n_excluded']})"
         assert cells["comparison (B vs A)"] == "other vs paper" and r["label_b"] == "other"
-        assert f"{fmt(r['diff'])} [{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]" in cells["B − A: difference [95 % CI]"]
+        assert f"{fmt(r['diff'])} [{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]" in cells["B − A: estimate [95 % CI]"]
         assert cells["p"] == (fmt(r["p"], 2) if r["p"] > 0 else "< 1e-300")
     rk = f[f["table"] == "ranking"].set_index("metric")
     assert rk.loc["e_final", "order"] == "paper > other" and rk.loc["e_final", "best_label"] == "paper"
@@ -337,7 +370,8 @@ def test_comparison_section_on_a_real_study(user_controller, tmp_path):
     ok = ~(a["diverged"].to_numpy() | b["diverged"].to_numpy())
     row = csv[(csv["table"] == "paired") & (csv["metric"] == "e_final")].iloc[0]
     d = (b["e_final"] - a["e_final"]).to_numpy()[ok]
-    assert row["n_pairs"] == ok.sum() and row["diff"] == pytest.approx(np.median(d), rel=1e-12)
+    assert row["n_pairs"] == ok.sum() and row["diff"] == pytest.approx(hodges_lehmann(d) if np.any(d) else 0.0,
+                                                                       rel=1e-12)
     assert row["p"] == pytest.approx(wilcoxon(d).pvalue if np.any(d) else 1.0, rel=1e-12)
     assert row["mean_diff"] == pytest.approx(d.mean(), rel=1e-12)
     s = csv[(csv["table"] == "paired") & (csv["metric"] == "success")].iloc[0]

@@ -542,14 +542,14 @@ def test_readme_statistics_table_gives_every_column_for_a_diverged_row():
 
     text = (ROOT / "README.md").read_text()
     section = text.split("## Per-trajectory statistics", 1)[1].split("\n## ", 1)[0]
-    table = section[section.index("| column | meaning | diverged row |") :].split("\n\n", 1)[0]
+    table = section[section.index("| column | unit | meaning | diverged row |") :].split("\n\n", 1)[0]
     rows = [r for r in table.splitlines() if r.startswith("| `")]
     named = {m for r in rows for m in re.findall(r"`([A-Za-z_0-9{},*]+)`", r.split("|")[1])}
     for c in COLUMNS:
         base = re.sub(r"_seg\d$", "_seg*", c)
         assert c in named or base in named or re.sub(r"seg\d", "seg{0,1,2}", c) in named, c
     for r in rows:
-        assert r.count("|") >= 4 and r.split("|")[3].strip(), r  # a diverged-row cell in every row
+        assert r.count("|") >= 5 and r.split("|")[4].strip(), r  # a diverged-row cell in every row
 
 
 # --- 10. converged needs the heading too: metrics.psi_band -----------------------------------------------------

@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
-from scipy.stats import spearmanr
+from scipy.stats import permutation_test, rankdata, spearmanr
 
 from usvjax.cli import main
 from usvjax.metrics import COLUMNS
@@ -173,7 +173,20 @@ def test_lhs_report_spearman(studies, tmp_path):
             r = sens[(sens["input"] == key) & (sens["metric"] == metric)].iloc[0]
             ref = spearmanr(ok[key], ok[metric])
             assert r["rho"] == pytest.approx(ref.statistic, abs=1e-12)
-            assert r["p"] == pytest.approx(ref.pvalue, rel=1e-9)
+            if len(ok) <= 9:  # small n: the exact permutation p (every pairing), not the t approximation
+                y = rankdata(ok[metric].to_numpy())
+                y = y - y.mean()
+
+                def abs_rho(xp, axis, y=y):  # |Spearman rho| of each ordering of the ranks of x against y
+                    rx = rankdata(xp, axis=axis)
+                    rx = rx - rx.mean(axis=axis, keepdims=True)
+                    return np.abs((rx * y).sum(axis=axis) / np.sqrt((rx * rx).sum(axis=axis) * (y * y).sum()))
+
+                exact = permutation_test((ok[key].to_numpy(),), abs_rho, permutation_type="pairings",
+                                         n_resamples=np.inf, alternative="greater", vectorized=True)
+                assert r["method"] == "exact" and r["p"] == pytest.approx(exact.pvalue, rel=1e-9)
+            else:
+                assert r["p"] == pytest.approx(ref.pvalue, rel=1e-9)
             assert r["n"] == len(ok)
     # the correlation table shows them (3 decimals)
     rows = _table_rows(md, "input")

@@ -81,7 +81,7 @@ def test_sweep_cli_and_rerun(small, tmp_path, capsys):
     # another config into the same directory: refused (exit 2), unless --fresh
     assert main(["sweep", str(small), "--out", str(out), "--set", "controller.k2=0.7"]) == 2
     err = capsys.readouterr().err
-    assert "different config" in err and "--fresh" in err and "controller.k2" in err
+    assert "different config" in err and "--out" in err and "--fresh" not in err and "controller.k2" in err
     assert main(["sweep", str(small), "--out", str(out), "--chunk-size", "3"]) == 2
     assert "--chunk-size 2" in capsys.readouterr().err
     pd.testing.assert_frame_equal(read_trajectories(root), df, check_exact=True)

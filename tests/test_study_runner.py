@@ -156,7 +156,7 @@ def test_refuses_directory_of_another_config(ref, tmp_path):
 
     before = files()
     other = study(controller__k2=0.6)
-    with pytest.raises(cfg.ConfigError, match=r"different config.*controller\.k2: 0\.5 -> 0\.6.*--fresh"):
+    with pytest.raises(cfg.ConfigError, match=r"different config.*controller\.k2: 0\.5 -> 0\.6.*--out"):
         run_study(other, tmp_path)
     with pytest.raises(cfg.ConfigError, match=r"chunk size 16.*--chunk-size 16"):
         run_study(study(7), tmp_path)
@@ -167,24 +167,32 @@ def test_refuses_directory_of_another_config(ref, tmp_path):
 
 
 def _reference_summary(df: pd.DataFrame, inputs) -> pd.DataFrame:
-    """The summary computed group by group with plain pandas/NumPy, independently of summarize()."""
+    """The summary computed group by group with plain pandas/NumPy and scipy, independently of
+    summarize(), in the column order of SUMMARY_STATS."""
+    from scipy.stats import binomtest
+
     rows = []
     for (v, p), g in df.groupby(["variant", "point"]):
         ok = g[~g.diverged]
-        n, k = len(g), int(g.converged.sum())
+        n, k = len(g), int((g.converged & ~g.diverged).sum())
         lo, hi = wilson(k, n)
+        cp = binomtest(k, n).proportion_ci(0.95, method="exact")
         row = {"variant": v, "point": p, **{c: g[c].iloc[0] for c in inputs}, "n": n,
                "n_diverged": int(g.diverged.sum()), "n_converged": k, "converged": k / n,
-               "converged_lo": float(lo), "converged_hi": float(hi)}
+               "converged_lo": float(lo), "converged_hi": float(hi), "converged_cp_lo": cp.low,
+               "converged_cp_hi": cp.high}
         for c in ("e_final", "e_rms", "e_rms_settled"):
             x = ok[c].dropna()
             row[f"{c}_mean"], row[f"{c}_median"] = x.mean(), x.median()
             row[f"{c}_p95"], row[f"{c}_max"] = x.quantile(0.95), x.max()
-        for c in ("t_converged", "tau_u_tv", "tau_r_tv", "tau_u_max", "tau_r_max", "effort_u", "effort_r", "effort"):
+        row["t_converged_median"] = ok["t_converged"].dropna().median()
+        for c in ("tau_u_tv", "tau_r_tv", "tau_u_max", "tau_r_max", "effort_u", "effort_r", "effort"):
             row[f"{c}_median"] = ok[c].dropna().median()
+            if c not in ("effort_u", "effort_r"):
+                row[f"{c}_p95"] = ok[c].dropna().quantile(0.95)
         row["stability_condition"] = bool(g.stability_condition.all())
         rows.append(row)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows)[["variant", "point", *inputs, *SUMMARY_STATS]]
 
 
 def _compare(got: pd.DataFrame, want: pd.DataFrame):
@@ -192,7 +200,8 @@ def _compare(got: pd.DataFrame, want: pd.DataFrame):
     for c in got.columns:
         a, b = got[c].to_numpy(), want[c].to_numpy()
         if a.dtype.kind == "f" or b.dtype.kind == "f":
-            np.testing.assert_allclose(a.astype(float), b.astype(float), rtol=1e-12, atol=0, err_msg=c)
+            rtol = 1e-9 if c.startswith("converged_cp") else 1e-12  # scipy's exact interval: a root finder
+            np.testing.assert_allclose(a.astype(float), b.astype(float), rtol=rtol, atol=0, err_msg=c)
         else:
             assert np.array_equal(a, b), c
 

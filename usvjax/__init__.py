@@ -4,6 +4,9 @@ Importing usvjax changes no global state; ``usvjax.runtime.configure()`` sets up
 (float64, host devices, compile cache), as the command line does.
 """
 
+# The one version literal: pyproject.toml reads it ([tool.setuptools.dynamic], so the installed
+# metadata carries it), `usvjax --version` and every output's provenance print it; CITATION.cff
+# repeats it (tests/test_packaging.py checks all of them agree).
 __version__ = "0.1.0"
 
 from . import batch, controller, metrics, model, reference, runtime, simulate  # noqa: E402

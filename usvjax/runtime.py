@@ -156,7 +156,7 @@ def require_dtype(dtype) -> None:
     import jax
     import numpy as np
 
-    if np.dtype(dtype) == np.float64 and not jax.config.jax_enable_x64:
+    if np.dtype(dtype) == np.float64 and not jax.config.jax_enable_x64:  # type: ignore[attr-defined]  # a run-time flag
         raise Float64Unavailable(
             "this run is float64 but JAX's 64-bit mode is off in this process: call "
             "usvjax.runtime.configure() (or jax.config.update('jax_enable_x64', True)) before computing, "

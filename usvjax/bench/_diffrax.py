@@ -171,9 +171,9 @@ def _solver_fn(problem: BenchProblem, table: bool):
     amp = p[PARAM_NAMES.index("amplitude")]
     n, dt = problem.n_steps, problem.dt
     m11, m22, m33 = p[0], p[1], p[2]
-    G = np.zeros((11, 3))
-    G[3, 0], G[4, 1], G[5, 2] = 1.0 / m11, 1.0 / m22, 1.0 / m33
-    G = jnp.asarray(G)
+    G_host = np.zeros((11, 3))
+    G_host[3, 0], G_host[4, 1], G_host[5, 2] = 1.0 / m11, 1.0 / m22, 1.0 / m33
+    G = jnp.asarray(G_host)
     diffusion = lambda t, y, args: G  # noqa: E731 - disturbance enters u, v, r linearly
     segs = _segments(n, dt)
 

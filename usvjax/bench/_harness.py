@@ -14,6 +14,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -88,11 +89,12 @@ def machine() -> dict:
                     break
     except OSError:
         pass
+    usable: int | None  # os.cpu_count() may not know
     try:
         usable = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         usable = os.cpu_count()
-    vers = {"python": platform.python_version(), "numpy": np.__version__}
+    vers: dict[str, str | None] = {"python": platform.python_version(), "numpy": np.__version__}
     for lib in ("jax", "numba", "diffrax", "equinox"):
         try:
             vers[lib] = __import__(lib).__version__
@@ -130,7 +132,7 @@ def run_benchmark(settings: Settings = QUICK, log: Callable[[str], None] | None 
     """Run the whole benchmark; returns a JSON-able dict (see ``format_report``)."""
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     t_start = time.perf_counter()
-    out = {"machine": machine(), "settings": dataclasses.asdict(settings), "skipped": {},
+    out: dict[str, Any] = {"machine": machine(), "settings": dataclasses.asdict(settings), "skipped": {},
            "check": {}, "results": [], "scaling": [], "errors": {}}
     impls = [i for i in settings.impls if i in IMPLEMENTATIONS]
     for name in impls:
@@ -141,7 +143,7 @@ def run_benchmark(settings: Settings = QUICK, log: Callable[[str], None] | None 
     runnable = [i for i in impls if i not in out["skipped"]]
 
     with tempfile.TemporaryDirectory() as tmp:
-        check = None
+        check: dict[str, Any] | None = None
         if any(i in BASELINES for i in runnable):
             cp = BenchProblem(settings.check_batch, settings.check_duration, settings.dt, settings.seed)
             log(f"check: usvjax at B = {cp.batch}, T = {cp.duration:g} s (reference for the baselines)")

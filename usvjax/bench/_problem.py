@@ -60,7 +60,7 @@ def parameters() -> tuple[float, ...]:
 
 # per-row variations of the check (row i uses VARIED[i % len(VARIED)]): factors on the defaults
 # of the gains and the nominal model, and the plant's factors on the nominal (``Params.scale``)
-VARIED = (
+VARIED: tuple[dict[str, float], ...] = (
     {},
     {"k1": 1.3, "k2": 0.8, "k3": 1.2, "k4": 1.25, "k5": 0.9, "gamma1": 0.5, "gamma2": 2.0, "gamma3": 1.5,
      "scale_m11": 1.2, "scale_m22": 0.85, "scale_m33": 1.1, "scale_d11": 0.7, "scale_d22": 1.3, "scale_d33": 0.9},

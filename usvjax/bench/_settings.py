@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from ..config import ConfigError
 from ._harness import FULL, QUICK, Settings
@@ -26,7 +27,7 @@ def make_settings(quick: bool = False, batches: str | None = None, duration: flo
     ``ConfigError`` naming the option."""
     s = QUICK if quick else FULL
     default_T = duration if duration is not None else s.batches[0][1]
-    changes = {}
+    changes: dict[str, Any] = {}
     if batches is not None or duration is not None:
         items = batches.split(",") if batches else [str(b) for b, _ in s.batches]
         parsed = []

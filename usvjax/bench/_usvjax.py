@@ -69,8 +69,9 @@ def params(problem: BenchProblem, env: bool = False):
     p = jax.tree.map(lambda x: np.full(B, x, dtype=np.float64), Params(observer=MetricParams()))
     gains = p.gains._replace(**{n: rows[n] for n in Gains._fields if n in rows})
     return p._replace(
-        nominal=VesselParams(**{n: rows[n] for n in VesselParams._fields}),
-        scale=MassDampingScale(**{n: rows[f"scale_{n}"] for n in MassDampingScale._fields}),
+        # per-row (B,) arrays in the scalar-annotated fields: a batch of parameters
+        nominal=VesselParams(**{n: rows[n] for n in VesselParams._fields}),  # type: ignore[arg-type]
+        scale=MassDampingScale(**{n: rows[f"scale_{n}"] for n in MassDampingScale._fields}),  # type: ignore[arg-type]
         gains=gains, disturbance=p.disturbance._replace(amplitude=rows["amplitude"]),
         key=trajectory_keys(problem.seed, np.arange(B)),
         env=sea_params(B) if env else (),
@@ -84,7 +85,7 @@ def compile(problem: BenchProblem, dtype: str = "float64", full: bool = False, e
     from ..metrics import Statistics, TrackingError
 
     observer = Statistics() if full else TrackingError()
-    return compile_batch(structure(problem, dtype, env), params(problem, env), observer)
+    return compile_batch(structure(problem, dtype, env), params(problem, env), observer)  # type: ignore[arg-type]  # both Observers
 
 
 def prepare(problem: BenchProblem) -> None:
@@ -116,6 +117,7 @@ def usvjax_reference(problem: BenchProblem) -> tuple[np.ndarray, dict]:
 
     rec = RecordSpec(channels=("tau_w1", "tau_w2", "tau_w3"), every=1)
     stats, recs = run(structure(problem), params(problem), Statistics(), rec)
+    assert recs is not None  # run() records when given the RecordSpec rec
     noise = np.stack([recs["tau_w1"], recs["tau_w2"], recs["tau_w3"]], axis=-1).astype(np.float64)
     return noise, stats
 

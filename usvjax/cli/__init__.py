@@ -16,6 +16,7 @@ from .. import __version__
 from ..errors import Terminated, UsageError
 from ..runtime import configure
 from . import _bench, _describe, _falsify, _lyapunov, _report, _simulate, _sweep
+from ._common import io_error
 
 VERBS = (_simulate, _sweep, _describe, _report, _lyapunov, _falsify, _bench)
 
@@ -24,8 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="usvjax", description=" ".join(p.replace("\n", " ") for p in __doc__.split("\n\n")[:2])
         .removeprefix("usvjax: "),
-        epilog="Exit codes: 0 done, 1 a check failed, 2 bad input, 130 interrupted (Ctrl-C), 143 terminated "
-               "(SIGTERM). README.md documents every verb, config key and output column.",
+        epilog="Exit codes: 0 done, 1 a check failed, 2 bad input or an output that cannot be written, "
+               "130 interrupted (Ctrl-C), 143 terminated (SIGTERM). README.md documents every verb, config key "
+               "and output column.",
     )
     parser.add_argument("--version", action="version", version=f"usvjax {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
@@ -41,8 +43,15 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _note(exc: KeyboardInterrupt, args) -> str:
+    """What an interrupted verb kept: the library's own note on the exception (e.g. falsify's
+    finished searches), else the verb's (``args.interrupt_note``)."""
+    return getattr(exc, "interrupt_note", None) or getattr(args, "interrupt_note", "")
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point. Exit codes: 0 done, 1 check failed, 2 bad input, 130 interrupted, 143 terminated."""
+    """Entry point. Exit codes: 0 done, 1 check failed, 2 bad input (or an output that cannot be
+    written: a full disk, a folder removed), 130 interrupted, 143 terminated."""
     args = build_parser().parse_args(argv)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
@@ -52,11 +61,14 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:  # bad input of any kind: one line, never a traceback
         print(f"usvjax: {exc}", file=sys.stderr)
         return 2
-    except Terminated:
-        print(f"usvjax: terminated (SIGTERM){getattr(args, 'interrupt_note', '')}", file=sys.stderr)
+    except OSError as exc:  # an output that could not be written where no layer named it: still one line
+        print(f"usvjax: {io_error(exc)}", file=sys.stderr)
+        return 2
+    except Terminated as exc:
+        print(f"usvjax: terminated (SIGTERM){_note(exc, args)}", file=sys.stderr)
         return 143
-    except KeyboardInterrupt:
-        print(f"usvjax: interrupted{getattr(args, 'interrupt_note', '')}", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"usvjax: interrupted{_note(exc, args)}", file=sys.stderr)
         return 130
     finally:
         if main_thread:

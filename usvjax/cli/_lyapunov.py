@@ -57,7 +57,7 @@ def _table(df: pd.DataFrame, input_cols: list[str], n: int, quantity: str) -> st
         col = worst[c]
         if col.dtype == bool:
             show[c] = col.map({True: "yes", False: "no"})
-        elif np.issubdtype(col.dtype, np.floating):
+        elif np.issubdtype(col.dtype, np.floating):  # type: ignore[arg-type]  # a NumPy dtype (float or int column)
             show[c] = col.map(fmt)
         else:
             show[c] = col

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import ConfigError
-from ..study import check_output_dir
+from ..study import check_output_dir, writing
 from ._common import log
 
 
@@ -25,8 +25,9 @@ def main(args) -> int:
     root = Path(args.study_dir)
     if args.worst < 1:
         raise ConfigError("--worst", f"must be >= 1, got {args.worst}")
-    check_output_dir(Path(args.out) if args.out else root / "report")
-    rep = write_report(args.study_dir, args.out, worst=args.worst)
+    out = check_output_dir(Path(args.out) if args.out else root / "report")
+    with writing(out):  # a full disk or a folder removed while it writes: one line naming the file
+        rep = write_report(args.study_dir, args.out, worst=args.worst)
     log(f"wrote {rep.markdown}, {rep.html}, {len(rep.figures)} figures and {len(rep.csvs)} CSVs in {rep.out}")
     for line in rep.findings:
         print("  " + line.replace("**", ""))

@@ -15,12 +15,17 @@ from ..metrics import COLUMNS
 from ..report import trajectory_figures
 from ..study import (
     Progress,
+    actuator_limits,
     check_output_dir,
+    claim_folder,
+    config_folder_name,
     rerun_trajectory,
+    run_notes,
     simulate_config,
     simulate_out,
     study_from_dir,
     write_frame_atomic,
+    writing,
 )
 from ._common import add_set_option, fmt, log
 
@@ -30,11 +35,16 @@ def add_parser(sub) -> None:
     p.add_argument("config", nargs="?", default=None,
                    help="TOML config (e.g. configs/paper.toml); with --from optional (checked against the study)")
     p.add_argument("--out", default=None,
-                   help="output directory (default: out/simulate/<config name>; with --from: "
-                        "out/simulate/<study>-trajectory-K)")
+                   help="output directory (default: out/simulate/<config name>, out/simulate/<config name>-<config "
+                        "hash> when --set changes the config; with --from: out/simulate/<study>-trajectory-K)")
+    p.add_argument("--fresh", action="store_true",
+                   help="replace the output of another config (or trajectory) in the output directory: removes "
+                        "the files simulate wrote there, no others")
     p.add_argument("--from", dest="study_dir", default=None, metavar="STUDY_DIR",
                    help="re-run one trajectory of a study from its manifest (needs --trajectory)")
     p.add_argument("--trajectory", type=int, default=None, metavar="K", help="global trajectory index (with --from)")
+    p.add_argument("--example", nargs="?", const="", default=None, metavar="NAME",
+                   help="run the packaged example config NAME instead of CONFIG (e.g. paper); alone: list them")
     add_set_option(p)
     p.set_defaults(func=main)
 
@@ -45,6 +55,13 @@ def _main_from(args) -> int:
     study = study_from_dir(args.study_dir, args.config, args.overrides)
     k = int(args.trajectory)
     out = check_output_dir(Path(args.out) if args.out else simulate_out(f"{study.name}-trajectory-{k}"))
+    run = {"verb": "simulate", "config_hash": study.config_hash, "study": study.name, "trajectory": k,
+           "config": study.config}
+    with claim_folder(out, run, fresh=args.fresh) as claim:
+        return _rerun_into(args, study, k, out, claim, run)
+
+
+def _rerun_into(args, study, k: int, out: Path, claim, run: dict) -> int:
     r = rerun_trajectory(study, args.study_dir, k)
     df = pd.DataFrame({c: [v] for c, v in r.inputs.items()})
     for c in COLUMNS:
@@ -53,9 +70,12 @@ def _main_from(args) -> int:
                       trajectory=k,
                       inputs={c: v.item() if isinstance(v, np.generic) else v for c, v in r.inputs.items()},
                       matches_study=not r.mismatched, mismatched=r.mismatched)
+    claim.clear()  # the files of the previous run in this folder (same trajectory, or --fresh)
     write_frame_atomic(df, out / "metrics.parquet", meta)
-    figs = trajectory_figures(r.records, out / "figures", tag=f"study {study.name}, config {study.config_hash}, "
-                              f"trajectory {k}", diverged=r.stats["t_diverged"] if r.stats["diverged"] else None)
+    with writing(out / "figures"):  # a full disk or a folder removed: one line naming the file
+        figs = trajectory_figures(r.records, out / "figures", tag=f"study {study.name}, config {study.config_hash}, "
+                                  f"trajectory {k}", diverged=r.stats["t_diverged"] if r.stats["diverged"] else None)
+    claim.record([out / "metrics.parquet", *figs], run)
     log(f"wrote {out / 'metrics.parquet'} and {len(figs)} figures in {out / 'figures'}")
     swept = ", ".join(f"{c} = {r.inputs[c]:.6g}" for c in study.points) or "no swept axes"
     vlab = study.variants[int(r.inputs["variant"])].label()
@@ -72,15 +92,43 @@ def _main_from(args) -> int:
 
 
 def main(args) -> int:
+    if args.example is not None:
+        if args.config is not None:
+            raise ConfigError("--example", f"give CONFIG ({args.config}) or --example, not both")
+        if not args.example:
+            print(cfg.examples_listing())
+            return 0
+        args.config = str(cfg.example_path(args.example))
     if args.study_dir is not None:
         return _main_from(args)
     if args.trajectory is not None:
         raise ConfigError("--trajectory", "only with --from STUDY_DIR")
     if args.config is None:
-        raise ConfigError("CONFIG", "give a config (or --from STUDY_DIR --trajectory K)")
+        raise ConfigError("CONFIG", "give a config (or --example NAME, or --from STUDY_DIR --trajectory K)")
     resolved = cfg.load(args.config, args.overrides)
     cfg.check_statistics(resolved.values)
-    out = check_output_dir(Path(args.out) if args.out else simulate_out(cfg.name_from_path(args.config)))
+    run = {"verb": "simulate", "config_hash": cfg.config_hash(resolved.to_dict()), "config": resolved.to_dict()}
+    out = check_output_dir(Path(args.out) if args.out else _default_out(args.config, args.overrides, run))
+    with claim_folder(out, run, fresh=args.fresh) as claim:
+        return _simulate_into(args, resolved, out, claim, run)
+
+
+def _default_out(config: str, overrides: list[str], run: dict) -> Path:
+    """``out/simulate/<config name>`` for the config as its file gives it (``--set`` changing
+    nothing included); ``out/simulate/<config name>-<config hash>`` when ``--set`` changes it, so
+    that runs of different configs never share the default folder."""
+    name = config_folder_name(config)
+    if overrides:
+        try:
+            plain = cfg.config_hash(cfg.load(config).to_dict())
+        except ConfigError:  # the file alone is not a valid config: the overrides make it one
+            plain = None
+        if plain != run["config_hash"]:
+            name = f"{name}-{run['config_hash']}"
+    return simulate_out(name)
+
+
+def _simulate_into(args, resolved, out: Path, claim, run: dict) -> int:
     n = resolved.values["simulation.trajectories"]
     res = simulate_config(resolved, progress=Progress(f"simulate {Path(args.config).name}", stream=sys.stderr))
     stats, structure = res.stats, res.structure
@@ -88,15 +136,20 @@ def main(args) -> int:
     for c in COLUMNS:
         df[c] = stats[c]
     meta = provenance(resolved)
+    claim.clear()  # the files of the previous run in this folder (same config, or --fresh)
     write_frame_atomic(df, out / "metrics.parquet", meta)
     first = {c: res.records[c][0] for c in res.records}
     r0 = df.iloc[0]
-    figs = trajectory_figures(first, out / "figures", tag=f"config {meta['config_hash']}, trajectory 0",
-                              diverged=r0.t_diverged if r0.diverged else None)
+    with writing(out / "figures"):  # a full disk or a folder removed: one line naming the file
+        figs = trajectory_figures(first, out / "figures", tag=f"config {meta['config_hash']}, trajectory 0",
+                                  diverged=r0.t_diverged if r0.diverged else None,
+                                  limits=actuator_limits(resolved.values))
+    claim.record([out / "metrics.parquet", *figs], run)
     log(f"wrote {out / 'metrics.parquet'} ({n} trajectories) and {len(figs)} figures of trajectory 0 in "
         f"{out / 'figures'}")
     print(f"trajectory 0 of {n}: T = {structure.duration:g} s, dt = {structure.dt:g} s, {structure.dtype}")
     _print_stats(r0, resolved.values)
+    print(run_notes(resolved, res), end="")  # actuator saturation; a divergence the RK4 step explains
     if n > 1:
         print(f"  over {n} trajectories: e_final median {fmt(df.e_final[~df.diverged].median())} m (not diverged), "
               f"diverged {int(df.diverged.sum())}, converged {int(df.converged.sum())}")

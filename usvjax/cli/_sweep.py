@@ -23,7 +23,9 @@ def add_parser(sub) -> None:
                    help=f"output root; the study goes to OUT/<study.name> (default: {DEFAULT_OUT})")
     p.add_argument("--chunk-size", type=int, default=None, help="trajectories per chunk (default: study.chunk_size)")
     add_set_option(p)
-    p.add_argument("--fresh", action="store_true", help="delete the study's previous output and start again")
+    p.add_argument("--fresh", action="store_true",
+                   help="delete the study's previous output (parts, summary, manifest and the files of its "
+                   "report in OUT/<study>/report) and start again, whatever config it was made from")
     d = p.add_mutually_exclusive_group()
     d.add_argument("--scheduler", metavar="ADDR", default=None,
                    help="compute the chunks on the Dask cluster of this scheduler (e.g. tcp://HOST:8786); "

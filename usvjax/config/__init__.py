@@ -3,6 +3,7 @@ classes, with one clear error per problem; provenance of every output."""
 
 from ._docs import reference_markdown
 from ._errors import ConfigError
+from ._examples import EXAMPLES_DIR, example_names, example_path, examples_listing
 from ._load import (
     FREE_SECTIONS,
     Resolved,
@@ -40,6 +41,7 @@ from ._schema import (
 from ._settings import MAX_SEED, NAME_PATTERN, RecordSettings, RunSettings, StudySettings
 
 __all__ = [
+    "EXAMPLES_DIR",
     "FIELDS",
     "FREE_SECTIONS",
     "MAX_SEED",
@@ -66,6 +68,9 @@ __all__ = [
     "config_hash",
     "controller_fields",
     "controller_section",
+    "example_names",
+    "example_path",
+    "examples_listing",
     "device_kind",
     "fields_for",
     "flatten",

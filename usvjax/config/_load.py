@@ -7,6 +7,7 @@ import dataclasses
 import difflib
 import math
 import re
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from ..fields import Triples, fields_of
 from ..model import DisturbanceSpec, Environment, PlantFactors, Sea, SeaParams, vessel_class
 from ..reference import REFERENCES
 from ..simulate import Params, RecordSpec, Structure
+from ._cross import check_channels, settle_time_follows
 from ._errors import ConfigError
 from ._overrides import apply_overrides
 from ._schema import (
@@ -66,8 +68,14 @@ def name_from_path(path: str | Path) -> str:
 
 def load_raw(path: str | Path, overrides: list[str] | None = None) -> dict:
     """A config file parsed, with ``--set`` overrides applied and, when neither sets
-    ``study.name``, the name derived from the file (``name_from_path``)."""
-    raw = apply_overrides(load_toml(path), overrides)
+    ``study.name``, the name derived from the file (``name_from_path``). A ``metrics.settle_time``
+    left after a duration shortened by ``--set`` follows it (``settle_time_follows``; the note goes to
+    stderr)."""
+    file_raw = load_toml(path)
+    raw = apply_overrides(file_raw, overrides)
+    note = settle_time_follows(file_raw, raw, overrides)
+    if note:
+        print(f"usvjax: {note}", file=sys.stderr)
     study = raw.get("study", {})
     if isinstance(study, dict) and "name" not in study:
         raw["study"] = {**study, "name": name_from_path(path)}
@@ -232,6 +240,7 @@ def resolve(raw: dict) -> Resolved:
             if name not in REFERENCE_KEYS[kind]:
                 takes = list(REFERENCE_KEYS[kind])
                 raise ConfigError(key, f"not a parameter of reference kind '{kind}' (it takes {takes})")
+    check_channels(values["record.channels"], kinds)
     n = values["simulation.duration"] / values["simulation.dt"]
     if abs(n - round(n)) > 1e-6 * max(1.0, n):
         raise ConfigError("simulation.duration", f"must be a whole number of steps dt = {values['simulation.dt']}")
@@ -285,7 +294,7 @@ def build_controller(values: dict):
 def build_environment(values: dict):
     """The sea of a resolved config: ``Sea`` with the ``[current]``, ``[wind]``, ``[waves]``
     kinds, or the inactive ``Environment`` when all three are ``none`` (the engine then never
-    calls it: today's program)."""
+    calls it, and the program has no environment operation)."""
     sea = Sea(**{s: values[f"{s}.kind"] for s in SEA_SECTIONS}, dt=values["simulation.dt"])
     return sea if sea.active else Environment()
 
@@ -333,14 +342,14 @@ def build_params(values: dict, keys, xp=np) -> Params:
             return xp.broadcast_to(a, (B, *a.shape[-2:]))
         return xp.broadcast_to(xp.asarray(x, dtype=np.float64), (B,))
 
-    groups = {}
+    groups: dict[str, Any] = {}
     for section, field in PARAMS_FIELDS.items():
         (src,) = [s for s in SECTIONS[section] if s.traced]
         group = src.cls(**{n: v(f"{section}.{n}") for n in _section(values, section, src.cls)})
         groups[field] = group.combined() if isinstance(group, PlantFactors) else group
     cls = controller_class(values["controller.kind"])  # the gains of the controller in use
     sec = controller_section(cls)
-    groups["gains"] = cls.Params(**{f.name: v(f"{sec}.{f.name}") for f in fields_of(cls.Params)})
+    groups["gains"] = cls.Params(**{f.name: v(f"{sec}.{f.name}") for f in fields_of(cls.Params)})  # type: ignore[attr-defined]  # a controller class has ``Params``
     vessel = vessel_class(values["vessel.kind"])  # the coefficients of the vessel in use
     groups["vessel"] = vessel.Params(**{f.name: v(f"vessel.{vessel.name}.{f.name}") for f in fields_of(vessel.Params)})
     if build_environment(values).active:  # the sea's numbers (none when it is off: today's params)

@@ -127,7 +127,8 @@ def _controller_kind(v):
     return f"must be one of {sorted(CONTROLLERS)} or 'package.module:ClassName'"
 
 
-_controller_kind.text = f"{', '.join(f'`{k}`' for k in CONTROLLERS)} or `package.module:Name`"
+# fields.check_text reads a check's ``text`` attribute (mypy does not know function attributes)
+_controller_kind.text = f"{', '.join(f'`{k}`' for k in CONTROLLERS)} or `package.module:Name`"  # type: ignore[attr-defined]
 
 KIND_FIELD = Field(str, PaperController.name, check=_controller_kind, variant=True, hidden_default=True,
                    doc="the controller: a built-in name or a user's class 'package.module:Name'")
@@ -161,7 +162,7 @@ def vessel_fields(cls) -> dict[str, Field]:
 
 def kind_defaults(values: dict) -> dict:
     """The config values the selected vessel changes (``Vessel.defaults``)."""
-    return dict(VESSELS[values.get("vessel.kind", PaperVessel.name)].defaults)
+    return dict(VESSELS[values.get("vessel.kind", PaperVessel.name)].defaults)  # type: ignore[attr-defined]  # a vessel class has ``defaults``
 
 
 def fields_for(kinds) -> dict[str, Field]:

@@ -23,16 +23,18 @@ def plain_name(v):
     return None
 
 
-plain_name.text = "a plain folder name: letters, digits, `.` `_` `-`, not starting with `.`"
+# fields.check_text reads a check's ``text`` attribute (mypy does not know function attributes)
+plain_name.text = "a plain folder name: letters, digits, `.` `_` `-`, not starting with `.`"  # type: ignore[attr-defined]
 
 
 def channel_list(v):
-    """Every name must be one of ``usvjax.simulate.CHANNELS``."""
-    bad = [c for c in v if c not in CHANNELS]
-    return f"unknown channel(s) {bad}; known: {list(CHANNELS)}" if bad else None
+    """Every entry must be a channel name (an identifier); which names are recordable depends on
+    the controller (``usvjax.simulate.channels_of``) and is checked by ``usvjax.config.resolve``."""
+    bad = [c for c in v if not c.isidentifier()]
+    return f"not channel name(s) {bad}; e.g. {list(CHANNELS[:4])}" if bad else None
 
 
-channel_list.text = "names of recordable channels"
+channel_list.text = "names of channels the chosen controller can record"  # type: ignore[attr-defined]  # fields.check_text
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,7 +51,8 @@ class RunSettings:
 class RecordSettings:
     """``[record]``: decimated time series kept by a study."""
 
-    channels: Annotated[list, spec(channel_list, "", "channels recorded (names of usvjax.simulate.CHANNELS)")] = ()
+    # an immutable () default: fields_of turns it into [] (a config value is a list)
+    channels: Annotated[list, spec(channel_list, "", "channels recorded (of usvjax.simulate.channels_of)")] = ()  # type: ignore[assignment]
     every: Annotated[int, spec(positive, "steps", "record every this many steps (plus the final time)")] = 10
     trajectories: Annotated[int, spec(non_negative, "", "record the first N trajectories of a study (0 = none)")] = 0
 

@@ -20,7 +20,21 @@ from ._los import LosController, LosGains, LosOutputs, LosState
 from ._options import CHOICES, ControllerOptions
 from ._paper import PaperController
 from ._paper_lyapunov import identity_terms, lyapunov_v6, paper_rhs
-from ._protocol import REQUIRED_OUTPUTS, Controller, Tracking, Truth, check_controller, has_lyapunov, tracking
+from ._protocol import (
+    DEBUG_ENV,
+    REQUIRED_OUTPUTS,
+    Controller,
+    ControllerError,
+    Tracking,
+    Truth,
+    call_controller,
+    check_controller,
+    check_outputs,
+    check_state,
+    controller_label,
+    has_lyapunov,
+    tracking,
+)
 from ._registry import CONTROLLERS, controller_class, register
 from ._smc import SlidingModeController, SmcGains, SmcOutputs, SmcState
 
@@ -30,8 +44,10 @@ __all__ = [
     "BacksteppingGains",
     "BacksteppingOutputs",
     "CONTROLLERS",
+    "DEBUG_ENV",
     "REQUIRED_OUTPUTS",
     "Controller",
+    "ControllerError",
     "ControllerOptions",
     "ControllerState",
     "Derivatives",
@@ -48,8 +64,12 @@ __all__ = [
     "SmcState",
     "Tracking",
     "Truth",
+    "call_controller",
     "check_controller",
+    "check_outputs",
+    "check_state",
     "controller_class",
+    "controller_label",
     "derivatives_along",
     "evaluate",
     "has_lyapunov",

@@ -1,7 +1,7 @@
 """A Lyapunov/backstepping trajectory-tracking controller for model (1), derived here.
 
-**Not a published baseline.** The issue asks for the controller of Jiang (2002, Automatica
-38(2)), Lefeber, Pettersen & Nijmeijer (2003, IEEE TCST 11(1)) or Do, Jiang & Pan (2002). None
+**Not a published baseline.** The published candidates are the controllers of Jiang (2002,
+Automatica 38(2)), Lefeber, Pettersen & Nijmeijer (2003, IEEE TCST 11(1)) or Do, Jiang & Pan (2002). None
 of their texts (nor Lefeber's thesis, nor another published Lyapunov tracking controller for
 model (1)) could be read in full with the tools of this project: only abstracts and first pages
 were found (searched again 2026-12-16: Jiang 2002 and Do-Jiang-Pan's ACC/CDC papers, abstracts

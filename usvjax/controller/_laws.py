@@ -203,7 +203,7 @@ def rates(
     r_dot_prev,
     out: Outputs,
     tau_w,
-    plant_dot_true: PlantState,
+    plant_dot_true: PlantState | None,
 ) -> ControllerState:
     """Time derivative of the controller state.
 
@@ -234,7 +234,7 @@ def rates(
             plant, out.tau_u, out.tau_r, (zero, zero, zero), model, out.cos_psi, out.sin_psi
         )
         der = derivatives_along(
-            opts, gains, model, reference, t, t_piece, plant, cs, r_dot_prev, flow,
+            opts, gains, model, reference, t, t_piece, plant, cs, r_dot_prev, flow,  # type: ignore[arg-type]  # oracle: given the truth
             base, lambda d: _sigma_rates_explicit(opts, gains, model, plant, out, cs, d, w),
         )
     ds1, ds2 = _sigma_rates_explicit(opts, gains, model, plant, out, cs, der, w)

@@ -32,10 +32,15 @@ the ``check-lyapunov`` summary (default: the paper's V6*, (38), k3 m11 >= 1, k5 
 
 from __future__ import annotations
 
+import os
+import sys
+import traceback
 from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
+import jax
 import jax.numpy as jnp
 
+from ..errors import UsageError
 from ..model import PlantState
 from ..reference import Reference, RefPoint
 
@@ -135,3 +140,99 @@ def check_controller(controller) -> str | None:
     if not (isinstance(controller.Params, type) and hasattr(controller.Params, "_fields")):
         return "Params must be a NamedTuple of traced numbers"
     return None
+
+
+DEBUG_ENV = "USVJAX_DEBUG"
+"""``USVJAX_DEBUG=1``: a user's controller's exception propagates with its full traceback instead
+of the one-line ``ControllerError``."""
+
+
+class ControllerError(UsageError):
+    """A user's controller raised, or returned outputs of the wrong shape (one line naming the
+    controller, the method and the output)."""
+
+
+def controller_label(controller) -> str:
+    """``'module:ClassName'`` of a controller (object or class): what ``controller.kind`` names."""
+    cls = controller if isinstance(controller, type) else type(controller)
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def _is_builtin(controller) -> bool:
+    cls = controller if isinstance(controller, type) else type(controller)
+    return cls.__module__.split(".")[0] == "usvjax"
+
+
+def _where(exc: BaseException, controller) -> str:
+    """`` at file.py:line`` of the innermost frame of the traceback in the controller's module."""
+    cls = controller if isinstance(controller, type) else type(controller)
+    module = getattr(sys.modules.get(cls.__module__), "__file__", None)
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if module and f.filename == module]
+    return f" at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno}" if frames else ""
+
+
+def call_controller(controller, method: str, *args, **kwargs):
+    """``controller.method(*args, **kwargs)``. An exception in a user's controller (any class outside
+    usvjax) becomes a one-line ``ControllerError`` naming the controller, the method and the exception,
+    unless ``USVJAX_DEBUG=1``; a built-in controller's exception propagates unchanged (a bug of usvjax)."""
+    fn = getattr(controller, method)
+    if _is_builtin(controller) or os.environ.get(DEBUG_ENV, "") not in ("", "0"):
+        return fn(*args, **kwargs)
+    try:
+        return fn(*args, **kwargs)
+    except UsageError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the user's code: one line naming it
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise ControllerError(
+            f"controller '{controller_label(controller)}': {method}() raised {type(exc).__name__}"
+            f"{': ' + first if first else ''}{_where(exc, controller)} (set {DEBUG_ENV}=1 for the full traceback)"
+        ) from None
+
+
+def _shape(x) -> tuple:
+    return tuple(getattr(x, "shape", ()))
+
+
+def check_outputs(controller, out, like) -> None:
+    """``evaluate``'s output must be a NamedTuple with every ``REQUIRED_OUTPUTS`` field; those and the
+    declared ``channels`` among its fields (what the engine integrates with and records) must hold one
+    value per trajectory (the shape of ``like``, a plant state entry). Raises ``ControllerError``."""
+    if _is_builtin(controller):
+        return
+    who = f"controller '{controller_label(controller)}': evaluate()"
+    fields = getattr(out, "_fields", None)
+    if fields is None:
+        raise ControllerError(f"{who} returned a {type(out).__name__}, expected a NamedTuple with the fields "
+                              f"{list(REQUIRED_OUTPUTS)} (and its own)")
+    missing = [n for n in REQUIRED_OUTPUTS if n not in fields]
+    if missing:
+        raise ControllerError(f"{who} output has no {missing} (required: {list(REQUIRED_OUTPUTS)})")
+    want = _shape(like)
+    for name in [n for n in fields if n in REQUIRED_OUTPUTS or n in getattr(controller, "channels", ())]:
+        got = _shape(getattr(out, name))
+        if got != want:
+            raise ControllerError(f"{who} output '{name}' has shape {got}, expected {want} (one value per "
+                                  "trajectory, like the plant state it is given)")
+
+
+def check_state(controller, method: str, got, like) -> None:
+    """``init`` (``like``: a plant state entry) or ``rates`` (``like``: the controller's state) must
+    return the controller's state: the same tree, one value per trajectory per entry."""
+    if _is_builtin(controller):
+        return
+    who = f"controller '{controller_label(controller)}': {method}()"
+    if method == "init":
+        for path, leaf in jax.tree_util.tree_leaves_with_path(got):
+            if _shape(leaf) != _shape(like):
+                raise ControllerError(f"{who} state entry {jax.tree_util.keystr(path) or 'state'} has shape "
+                                      f"{_shape(leaf)}, expected {_shape(like)} (one value per trajectory)")
+        return
+    want, have = jax.tree.structure(like), jax.tree.structure(got)
+    if want != have:  # type: ignore[operator]  # PyTreeDef compares by structure
+        raise ControllerError(f"{who} returned {have}, expected d(state)/dt of the same structure as init()'s "
+                              f"state {want}")
+    for (path, a), b in zip(jax.tree_util.tree_leaves_with_path(got), jax.tree.leaves(like)):
+        if _shape(a) != _shape(b):
+            raise ControllerError(f"{who} entry {jax.tree_util.keystr(path)} has shape {_shape(a)}, expected "
+                                  f"{_shape(b)} (that of the state entry)")

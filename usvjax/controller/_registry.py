@@ -13,7 +13,7 @@ CONTROLLERS: dict[str, type] = {"paper": PaperController}
 
 def register(cls: type) -> type:
     """Add a built-in controller class under its ``name`` (a class decorator)."""
-    CONTROLLERS[cls.name] = cls
+    CONTROLLERS[cls.name] = cls  # type: ignore[attr-defined]  # a controller class declares its ClassVar ``name``
     return cls
 
 

@@ -3,8 +3,8 @@ surfaces on the surge and yaw-rate errors with an equivalent control from the no
 discontinuous (``sign``) or boundary-layer (``sat``) switching term, on the kinematic backstepping
 layer of the paper.
 
-Source and provenance (read this first). The issue asks for a published SMC for this problem,
-e.g. Ashrafiuon, Muske, McNinch & Soltan (2008), "Sliding-mode tracking control of surface
+Source and provenance (read this first). A published SMC for this problem would be, e.g.,
+Ashrafiuon, Muske, McNinch & Soltan (2008), "Sliding-mode tracking control of surface
 vessels", IEEE Trans. Ind. Electron. 55(11). Neither that paper nor any other published SMC for
 underactuated surface-vessel trajectory tracking (Yu et al. 2012, IET CTA; Liao et al. 2016,
 J. Cent. South Univ. 23; the JMSE 2021/2025 SMC papers) could be read completely with the

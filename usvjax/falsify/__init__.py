@@ -1,5 +1,6 @@
 """Worst-case search through the differentiable simulator (``usvjax falsify``): the
-``[falsify]`` section, the search space, the objectives, the three searches and their outputs.
+``[falsify]`` section, the search space, the objectives, the three searches and their outputs;
+``run`` is the whole workflow (resumable per search, see ``_run``).
 
 Needs the optional extra ``falsify`` (optax for ``gradient``, cma for ``cmaes``), imported only
 when a search runs."""
@@ -9,6 +10,8 @@ from ._methods import SEARCHES, MissingExtra, Trace, require
 from ._objectives import OBJECTIVES, TAU_DIVERGED, ObjectiveParams, Objectives, score, smooth_column
 from ._output import Worst, confirm, frame, to_toml, worst_config, worst_of
 from ._problem import Problem, candidate_values, evaluate_values, make_problem, objective_params
+from ._progress import SearchProgress
+from ._run import SEARCH_DIR, STATE, FalsifyRun, run, search_file, search_key
 from ._section import METHODS, SECTION, FalsifySettings, defaults, parse_section
 from ._space import THETA_MAX, SearchSpace, space_of
 
@@ -16,14 +19,18 @@ __all__ = [
     "METHODS",
     "OBJECTIVES",
     "SEARCHES",
+    "SEARCH_DIR",
     "SECTION",
+    "STATE",
     "TAU_DIVERGED",
     "THETA_MAX",
+    "FalsifyRun",
     "FalsifySettings",
     "MissingExtra",
     "ObjectiveParams",
     "Objectives",
     "Problem",
+    "SearchProgress",
     "SearchSpace",
     "Trace",
     "Worst",
@@ -38,7 +45,10 @@ __all__ = [
     "parse_section",
     "progress_figure",
     "require",
+    "run",
     "score",
+    "search_file",
+    "search_key",
     "smooth_column",
     "space_of",
     "to_toml",

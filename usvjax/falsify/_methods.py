@@ -5,7 +5,8 @@ first compilation of each method's program runs (and is logged) before its clock
 
 ``gradient``: multi-start Adam (optax) on theta, all starts in one batch, projected to
 abs(theta) <= THETA_MAX. ``cmaes``: pycma's ask/tell, the population in one batch. ``random``:
-uniform draws of the bounded space, in batches. Each returns a ``Trace``.
+uniform draws of the bounded space, in batches. Each returns a ``Trace``; ``on_batch(trace)``, if
+given, is called after every batch.
 """
 
 from __future__ import annotations
@@ -79,13 +80,23 @@ class Trace:
         return np.concatenate(self.physical)
 
 
+OnBatch = Callable[[Trace], None] | None
+"""Called with the search's ``Trace`` after every batch (progress, keeping what an interrupted
+search evaluated); it sees the trace, it changes nothing the search computes."""
+
+
+def _report(on_batch: OnBatch, trace: Trace) -> None:
+    if on_batch is not None:
+        on_batch(trace)
+
+
 def _timed(fn, *args):
     t0 = time.perf_counter()
     out = fn(*args)
     return out, time.perf_counter() - t0
 
 
-def gradient(problem: Problem, objective: str, log: Callable[[str], None] = print) -> Trace:
+def gradient(problem: Problem, objective: str, log: Callable[[str], None] = print, on_batch: OnBatch = None) -> Trace:
     optax = require("optax")
     spec, space = problem.spec, problem.space
     n = min(spec["starts"], spec["budget"])
@@ -102,13 +113,14 @@ def gradient(problem: Problem, objective: str, log: Callable[[str], None] = prin
     while trace.sims + n <= spec["budget"]:
         (s, res, g), wall = _timed(fn, theta)
         trace.add(it, space.physical(theta), res, wall)
+        _report(on_batch, trace)
         updates, state = opt.update(-g, state, theta)  # ascent on the score
         theta = np.clip(theta + np.asarray(updates), -THETA_MAX, THETA_MAX)
         it += 1
     return trace
 
 
-def cmaes(problem: Problem, objective: str, log: Callable[[str], None] = print) -> Trace:
+def cmaes(problem: Problem, objective: str, log: Callable[[str], None] = print, on_batch: OnBatch = None) -> Trace:
     cma = require("cma")
     spec, space = problem.spec, problem.space
     pop = spec["population"]
@@ -127,12 +139,13 @@ def cmaes(problem: Problem, objective: str, log: Callable[[str], None] = print) 
         x = space.physical(X)
         res, wall = _timed(problem.evaluate, x)
         trace.add(it, x, res, wall)
+        _report(on_batch, trace)
         es.tell(list(X), list(-score(res, objective, xp=np)))
         it += 1
     return trace
 
 
-def random(problem: Problem, objective: str, log: Callable[[str], None] = print) -> Trace:
+def random(problem: Problem, objective: str, log: Callable[[str], None] = print, on_batch: OnBatch = None) -> Trace:
     spec, space = problem.spec, problem.space
     rng = np.random.default_rng(spec["seed"] + 2)
     trace = Trace("random", objective)
@@ -145,6 +158,7 @@ def random(problem: Problem, objective: str, log: Callable[[str], None] = print)
         x = space.uniform(rng, spec["batch"])[:m]  # evaluate pads the last batch to the compiled shape
         res, wall = _timed(problem.evaluate, x)
         trace.add(it, x, res, wall)
+        _report(on_batch, trace)
         it += 1
     return trace
 

@@ -42,8 +42,9 @@ METHODS = ("gradient", "cmaes", "random")
 class FalsifySettings:
     """The keys of ``[falsify]`` (``settle_time`` and ``band`` default to ``[metrics]``'s)."""
 
-    methods: Annotated[list, spec(doc="search methods, each with the same budget")] = METHODS
-    objectives: Annotated[list, spec(doc="objectives, one search per method and objective")] = ("e_final",)
+    # immutable tuple defaults: fields_of turns them into lists (a config value is a list)
+    methods: Annotated[list, spec(doc="search methods, each with the same budget")] = METHODS  # type: ignore[assignment]
+    objectives: Annotated[list, spec(doc="objectives, one search per method and objective")] = ("e_final",)  # type: ignore[assignment]
     budget: Annotated[int, spec(doc="simulations per method and objective")] = 1000
     starts: Annotated[int, spec(doc="gradient: Adam starts in one batch")] = 16
     learning_rate: Annotated[float, spec(doc="gradient: Adam learning rate")] = 0.2

@@ -94,4 +94,4 @@ def space_of(spec: dict, values: dict) -> SearchSpace:
     a = values["disturbance.amplitude"]
     amp = tuple(abs(float(a * values[f"disturbance.axis{i}"])) for i in (1, 2, 3))
     box = tuple((k, lo, hi) for k, (lo, hi) in spec["space"].items())
-    return SearchSpace(spec["segments"] if spec["disturbance"] else 0, amp, box)
+    return SearchSpace(spec["segments"] if spec["disturbance"] else 0, amp, box)  # type: ignore[arg-type]  # amp: axes 1, 2, 3

@@ -53,7 +53,7 @@ def run_check(resolved: cfg.Resolved, spec: dict | None = None) -> tuple[pd.Data
     full = np.ones(len(inputs))
     params = params._replace(observer=LyapunovParams(
         tolerance=spec["tolerance"] * full, relative_tolerance=spec["relative_tolerance"] * full,
-        grace_period=spec["grace_period"] * full, skip_breakpoints=float(spec["skip_breakpoints"]) * full,
+        grace_period=spec["grace_period"] * full, skip_breakpoints=float(spec["skip_breakpoints"]) * full,  # type: ignore[arg-type]  # (B,)
     ))
     res, _ = run(structure, params, LyapunovCheck())
     return inputs, pd.DataFrame({c: res[c] for c in LYAPUNOV_COLUMNS})

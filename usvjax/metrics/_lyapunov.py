@@ -115,7 +115,7 @@ class LyapunovAcc(NamedTuple):
     identity_max: jnp.ndarray  # largest relative residual of the identity (all valid samples)
 
 
-LYAPUNOV_COLUMNS = (
+LYAPUNOV_COLUMNS: tuple[str, ...] = (
     "V_initial", "V_final", "V_max", "n_checked_steps", "step_increase_fraction",
     "step_max_increase", "t_step_max_increase", "step_margin", "exact_positive_fraction",
     "exact_violation_fraction", "Vdot_exact_max", "t_Vdot_exact_max", "exact_margin",

@@ -12,17 +12,11 @@ from ..controller import has_lyapunov
 from ..fields import non_negative_finite, positive_finite, spec
 from ..reference import piece_index
 from ..simulate import Params, Sample, SimState, Structure, fusion_barrier
+from ..stats import UNITS
 
 N_SEG = 3
 
-_UNITS: dict[str, str] = {
-    "e_final": "m", "e_rms": "m", "e_max": "m", "e_rms_settled": "m",
-    **{f"{s}_seg{i}": "m" for i in range(N_SEG) for s in ("e_final", "e_rms", "e_max")},
-    "psi_e_final": "rad", "psi_e_rms": "rad", "psi_e_max": "rad", "tau_u_max": "N", "tau_r_max": "N m",
-    "tau_u_tv": "N/s", "tau_r_tv": "N m/s", "effort_u": "N² s", "effort_r": "N² m² s", "effort": "N² s + N² m² s",
-    "converged": "", "t_converged": "s", "diverged": "", "t_diverged": "s", "V_initial": "", "V_final": "",
-    "V_max": "", "V_increase_fraction": "", "V_max_increase": "", "stability_condition": "",
-}
+_UNITS: dict[str, str] = dict(UNITS)  # declared once, with their meanings: usvjax.stats._columns
 COLUMNS: tuple[str, ...] = tuple(_UNITS)
 """Per-trajectory statistic columns of ``Statistics``, in output order (public: see README);
 ``diverged`` and ``t_diverged`` come from the engine."""

@@ -58,7 +58,7 @@ class DisturbanceParams(NamedTuple):
     step_time: Annotated[float, spec(finite, "s", "switch-on time of step")] = 300.0
     period: Annotated[float, spec(positive_finite, "s", "period of sine")] = 10.0
     table: Annotated[Triples, spec(triples, "N, N, N m", "kind table: [tau_w1, tau_w2, tau_w3] per segment, "
-                                   "S equal segments of the run", hidden_default=True)] = ()
+                                   "S equal segments of the run", hidden_default=True)] = ()  # type: ignore[assignment]  # () = no table
 
 
 class DisturbanceState(NamedTuple):
@@ -114,7 +114,7 @@ def draw_block(spec: DisturbanceSpec, params: DisturbanceParams, key, ks, dt, dt
     """
     K = ks.shape[0]
     if spec.kind == "table":
-        rows = params.table.shape[0]
+        rows = params.table.shape[0]  # type: ignore[attr-defined]  # a traced (S, 3) array here
         seg = jnp.minimum((ks.astype(jnp.int32) * rows) // n_steps, rows - 1)
         return params.table[seg].astype(dtype)
     if not uses_noise(spec):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -25,7 +26,7 @@ def plant_rhs(
     state: PlantState,
     tau_u: jnp.ndarray,
     tau_r: jnp.ndarray,
-    tau_w: jnp.ndarray,
+    tau_w: jnp.ndarray | Sequence[jnp.ndarray],
     params: VesselParams,
     cos_psi: jnp.ndarray | None = None,
     sin_psi: jnp.ndarray | None = None,

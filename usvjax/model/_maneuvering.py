@@ -19,7 +19,7 @@ With a current of speed 0 the relative velocity equals the velocity over ground 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 
@@ -68,8 +68,8 @@ def scaled(h: Hull, s) -> Hull:
     scale by the d_ii factor, the sway-yaw couplings (Y_r.., N_v..) by sqrt(d22 d33), and the
     cross-flow drag (a sway-yaw term) by sqrt(d22 d33). For a diagonal hull this is exactly the
     paper's m_ii * factor, d_ii * factor."""
-    m23f = jnp.sqrt(s.m22 * s.m33)
-    d23f = jnp.sqrt(s.d22 * s.d33)
+    m23f: Any = jnp.sqrt(s.m22 * s.m33)  # a (traced) scalar, as every Hull field is under jit
+    d23f: Any = jnp.sqrt(s.d22 * s.d33)
     return Hull(
         m11=h.m11 * s.m11, m22=h.m22 * s.m22, m33=h.m33 * s.m33, m23=h.m23 * m23f, m32=h.m32 * m23f,
         Xu=h.Xu * s.d11, Xuu=h.Xuu * s.d11, Xuuu=h.Xuuu * s.d11,

@@ -79,4 +79,4 @@ class PlantFactors(NamedTuple):
 
 def as_array(params: NamedTuple, dtype) -> NamedTuple:
     """Cast every leaf of a NamedTuple of scalars to a JAX array of ``dtype``."""
-    return type(params)(*(jnp.asarray(v, dtype) for v in params))
+    return type(params)(*(jnp.asarray(v, dtype) for v in params))  # type: ignore[call-overload]  # params' own class

@@ -63,7 +63,7 @@ class Sea(Environment):
     waves: str = "none"
     dt: float = 0.01
 
-    Params = SeaParams
+    Params = SeaParams  # type: ignore[assignment]  # each environment has its own Params class
 
     @property
     def active(self) -> bool:
@@ -73,7 +73,7 @@ class Sea(Environment):
         n = normals(key, TAG_INIT, jnp.zeros((1,), jnp.int32), 4, dtype)[0]
         cur = current_model.init(self.current, params.current, n[0], n[1], dtype)
         wav = wave_model.init(self.waves, params.waves, n[2], n[3], self.dt, dtype)
-        gusts = ()
+        gusts: Any = ()  # no gust memory unless the wind has gusts
         if self.wind == "gusts":
             u = uniforms(key, TAG_INIT, jnp.arange(1, 3, dtype=jnp.int32), wind_model.N_GUST, dtype)
             gusts = wind_model.gust_init(params.wind, u[0], u[1], self.dt, dtype)

@@ -62,7 +62,7 @@ VESSELS: dict[str, type] = {"paper": PaperVessel}
 
 def register_vessel(cls: type) -> type:
     """Add a vessel class under its ``name`` (a class decorator)."""
-    VESSELS[cls.name] = cls
+    VESSELS[cls.name] = cls  # type: ignore[attr-defined]  # a vessel class declares its ClassVar ``name``
     return cls
 
 

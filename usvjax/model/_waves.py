@@ -80,14 +80,14 @@ def _sea_state(v):
         f"must be -1 (use hs, tp) or a WMO sea-state code 0..{len(SEA_STATES) - 1}")
 
 
-_sea_state.text = f"-1 or 0 .. {len(SEA_STATES) - 1} (whole)"
+_sea_state.text = f"-1 or 0 .. {len(SEA_STATES) - 1} (whole)"  # type: ignore[attr-defined]  # fields.check_text
 
 
 def _gamma(v):
     return None if 1.0 <= v <= 7.0 else "must be in [1, 7] (JONSWAP's range)"
 
 
-_gamma.text = "1 .. 7"
+_gamma.text = "1 .. 7"  # type: ignore[attr-defined]  # read by fields.check_text
 
 
 def _s(check, unit, doc):

@@ -84,7 +84,7 @@ def _vessel_type(v):
         f"must be a whole number 1..{len(BLENDERMANN)} (Blendermann's vessel types)")
 
 
-_vessel_type.text = f"1 .. {len(BLENDERMANN)} (whole)"
+_vessel_type.text = f"1 .. {len(BLENDERMANN)} (whole)"  # type: ignore[attr-defined]  # read by fields.check_text
 
 
 def _s(check, unit, doc):

@@ -8,16 +8,15 @@ rows of ``StudyData.traj`` (one row per trajectory, with the report's ``failed``
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 
-from ..study import wilson
+from ..stats import summarize
 from ._data import StudyData
-from ._labels import METRICS, STAT_HEADER, col_header, fmt, fmt_rate, short, shown
-
-SENSITIVITY_METRICS = ("e_final", "e_rms", "e_max", "t_converged", "tau_u_tv", "tau_r_tv", "failed", "diverged")
+from ._labels import STAT_HEADER, fmt, fmt_rate, labels_for, short, shown
 
 
 def ok_rows(df: pd.DataFrame) -> pd.DataFrame:
@@ -51,34 +50,6 @@ def cell_table(df: pd.DataFrame, a: str, b: str) -> pd.DataFrame:
     return out.reset_index()
 
 
-def rank_correlations(traj: pd.DataFrame, inputs: Sequence[str]) -> pd.DataFrame:
-    """Spearman rank correlation (rho, p, n) of each of ``SENSITIVITY_METRICS`` with each input
-    (error metrics over the non-diverged rows with a finite value; ``failed`` / ``diverged`` over all)."""
-    from scipy.stats import spearmanr
-
-    rows = []
-    for key in inputs:
-        for m in SENSITIVITY_METRICS:
-            df = traj if m in ("failed", "diverged") else ok_rows(traj)
-            x = df[key].to_numpy(np.float64)
-            y = df[m].to_numpy(np.float64)
-            keep = np.isfinite(x) & np.isfinite(y)
-            x, y = x[keep], y[keep]
-            if x.size < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
-                rho, p = np.nan, np.nan
-            else:
-                r = spearmanr(x, y)
-                rho, p = float(r.statistic if hasattr(r, "statistic") else r[0]), float(r.pvalue)
-            rows.append({"input": key, "metric": m, "rho": rho, "p": p, "n": int(x.size)})
-    return pd.DataFrame(rows)
-
-
-def sensitivity(d: StudyData) -> pd.DataFrame:
-    """Spearman rank correlation of each metric with each swept input (error metrics over the
-    non-diverged trajectories with a finite value; ``failed`` / ``diverged`` over all)."""
-    return rank_correlations(d.traj, d.axes)
-
-
 def failure_box(traj: pd.DataFrame, inputs: Sequence[str], what: str = "failed") -> dict | None:
     """Where the ``what`` trajectories lie: per input the range spanned by them (``box``), the
     inputs ordered by how narrow that range is relative to the swept range (``narrowest``), and
@@ -101,26 +72,9 @@ def failure_box(traj: pd.DataFrame, inputs: Sequence[str], what: str = "failed")
             "n_inside2": int(inside.sum()), "n_bad_inside2": int((inside & bad).sum())}
 
 
-def pooled(traj: pd.DataFrame, n_variants: int) -> pd.DataFrame:
-    """Per variant, pooled over all points and seeds (the summary's conventions)."""
-    out = []
-    for v in range(n_variants):
-        sub = traj[traj["variant"] == v]
-        ok = ok_rows(sub)
-        n, k = len(sub), int(sub["converged"].sum())
-        lo, hi = wilson(k, n)
-        row = {"variant": v, "n": n, "n_diverged": int(sub["diverged"].sum()), "n_converged": k,
-               "converged": k / n if n else np.nan, "converged_lo": float(lo), "converged_hi": float(hi)}
-        e = ok["e_final"].to_numpy(np.float64)
-        e = e[np.isfinite(e)]
-        row["e_final_median"] = np.median(e) if e.size else np.nan
-        row["e_final_p95"] = np.quantile(e, 0.95) if e.size else np.nan
-        row["e_final_max"] = e.max() if e.size else np.nan
-        for c in ("t_converged", "tau_u_tv", "tau_r_tv", "effort_u", "effort_r"):
-            x = finite(ok[c])
-            row[f"{c}_median"] = np.median(x) if x.size else np.nan
-        out.append(row)
-    return pd.DataFrame(out)
+def pooled(traj: pd.DataFrame, n_variants: int | None = None) -> pd.DataFrame:
+    """Per variant, over all points and seeds: the statistics layer's group summary."""
+    return summarize(traj, ("variant",))
 
 
 def rank_points(summary: pd.DataFrame) -> pd.DataFrame:
@@ -150,7 +104,9 @@ def worst_cases(traj: pd.DataFrame, n: int) -> pd.DataFrame:
 
 
 def rerun_command(k: int, root_text: str) -> str:
-    return f"usvjax simulate --from {root_text} --trajectory {int(k)}"
+    """The shell command that re-runs trajectory ``k`` of the study in ``root_text`` (quoted for a
+    POSIX shell: paths with spaces or quotes work as printed)."""
+    return f"usvjax simulate --from {shlex.quote(root_text)} --trajectory {int(k)}"
 
 
 def record_channels(records: pd.DataFrame) -> list[str]:
@@ -190,7 +146,7 @@ def pooled_table(d: StudyData) -> tuple[list[str], list[list[str]]]:
 
 
 def point_table(d: StudyData, rows: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
-    header = ["point"] + (["variant"] if d.n_variants > 1 else []) + [col_header(k) for k in d.axes] + STAT_HEADER
+    header = ["point"] + (["variant"] if d.n_variants > 1 else []) + [d.header(k) for k in d.axes] + STAT_HEADER
     body = []
     for _, r in rows.iterrows():
         cells = [fmt(int(r["point"]))] + ([d.variant_label(r["variant"])] if d.n_variants > 1 else [])
@@ -213,21 +169,6 @@ def envelope_rows(t: np.ndarray, arr: np.ndarray, duration: float) -> list[list[
     return rows
 
 
-def sensitivity_table(inputs: Sequence[str], sens: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
-    """Rows: inputs; columns: the metrics with a correlation; cells: rho (bold where p < 0.01)."""
-    metrics = [m for m in SENSITIVITY_METRICS if sens.loc[sens["metric"] == m, "rho"].notna().any()]
-    header = ["input"] + [METRICS[m][1] for m in metrics]
-    body = []
-    for key in inputs:
-        row = [col_header(key)]
-        for m in metrics:
-            r = sens[(sens["input"] == key) & (sens["metric"] == m)].iloc[0]
-            cell = fmt(r.rho, 3)
-            row.append(f"**{cell}**" if np.isfinite(r.rho) and r.p < 0.01 else cell)
-        body.append(row)
-    return header, body
-
-
 def failure_rows(traj: pd.DataFrame, fb: dict, what: str, grid: bool) -> tuple[list[str], list[list[str]]]:
     """The table of a ``failure_box``: per input (most confined first) the values (grid) or the
     range (sampled) of the ``what`` trajectories against all swept values."""
@@ -236,9 +177,10 @@ def failure_rows(traj: pd.DataFrame, fb: dict, what: str, grid: bool) -> tuple[l
         lo, hi, a0, a1 = fb["box"][k]
         if grid:
             vals = np.unique(traj.loc[traj[what].astype(bool), k])
-            rows.append([short(k), ", ".join(f"{v:g}" for v in vals), ", ".join(f"{v:g}" for v in np.unique(traj[k]))])
+            rows.append([labels_for(fb["narrowest"])[k], ", ".join(f"{v:g}" for v in vals),
+                         ", ".join(f"{v:g}" for v in np.unique(traj[k]))])
         else:
-            rows.append([short(k), fmt(lo, 4), fmt(hi, 4), f"{fmt(a0, 4)} … {fmt(a1, 4)}",
+            rows.append([labels_for(fb["narrowest"])[k], fmt(lo, 4), fmt(hi, 4), f"{fmt(a0, 4)} … {fmt(a1, 4)}",
                          f"{100 * fb['width'][k]:.0f} %"])
     header = (["input", "values among them", "all values"] if grid else
               ["input", "min among them", "max among them", "swept range", "share of the range"])
@@ -270,55 +212,81 @@ def pooled_over(d: StudyData, a: str, b: str) -> str:
     """What a cell of an (a, b) map pools over: the other axes, the variants and the seeds."""
     rest = [k for k in d.axes if k not in (a, b) and d.traj[k].nunique() > 1]
     seeds = int(d.manifest.seeds)
-    parts = [f"{short(k)} ({d.traj[k].nunique()} values)" for k in rest]
+    parts = [f"{d.label(k)} ({d.traj[k].nunique()} values)" for k in rest]
     if d.n_variants > 1:
         parts.append(f"{d.n_variants} variants")
     what = ", ".join(parts)
     return f"pooled (marginalised) over {what} and {seeds} seeds" if what else f"pooled over {seeds} seeds"
 
 
-def overall_findings(traj: pd.DataFrame) -> list[str]:
-    """How many converged and diverged; the distribution of e(T) over the non-diverged."""
-    n, nd, nc = len(traj), int(traj["diverged"].sum()), int(traj["converged"].sum())
-    lo, hi = wilson(nc, n)
-    out = [f"**{nc} / {n} trajectories converged** ({100 * nc / n:.1f} %, 95 % CI "
-           f"[{100 * lo:.1f}, {100 * hi:.1f}] %); **{nd} diverged**."]
-    okall = finite(ok_rows(traj)["e_final"])
-    if okall.size:
-        out.append(f"Final error e(T) over the non-diverged trajectories: median {fmt(np.median(okall))} m, "
-                   f"95 % {fmt(np.quantile(okall, 0.95))} m, max {fmt(okall.max())} m.")
+MANY_VARIANTS = 4
+"""Above this many variants the per-variant counts are one sentence (the tables hold the rest)."""
+
+
+def overall_findings(traj: pd.DataFrame, labels: Sequence[str] | None = None) -> list[str]:
+    """How many converged and diverged, with the Wilson and the exact (Clopper–Pearson) interval;
+    the distribution of e(T) over the non-diverged; per variant when there are several (one
+    sentence of counts above ``MANY_VARIANTS`` variants)."""
+    summ = summarize(traj, ("variant",))
+    many = len(summ) > 1
+
+    def name(v) -> str:
+        return labels[int(v)] if labels is not None else str(int(v))
+
+    if len(summ) > MANY_VARIANTS:
+        parts = [f"{name(r['variant'])} {int(r['n_converged'])}/{int(r['n'])} [{fmt(r['converged_cp_lo'], 3)}, "
+                 f"{fmt(r['converged_cp_hi'], 3)}], {int(r['n_diverged'])} diverged" for _, r in summ.iterrows()]
+        return ["**Converged per variant** (exact 95 % interval of the rate; per-variant medians in the summary "
+                "table): " + "; ".join(parts) + "."]
+    out = []
+    for _, r in summ.iterrows():
+        who = f" ({name(r['variant'])})" if many else ""
+        n, nd, nc = int(r["n"]), int(r["n_diverged"]), int(r["n_converged"])
+        out.append(f"**{nc} / {n} trajectories converged**{who} ({100 * nc / n:.1f} %, 95 % CI Wilson "
+                   f"[{100 * r['converged_lo']:.1f}, {100 * r['converged_hi']:.1f}] %, exact "
+                   f"[{100 * r['converged_cp_lo']:.1f}, {100 * r['converged_cp_hi']:.1f}] %); **{nd} diverged**.")
+        if np.isfinite(r["e_final_median"]):
+            out.append(f"Final error e(T) over the non-diverged trajectories{who}: median {fmt(r['e_final_median'])} "
+                       f"m, 95 % {fmt(r['e_final_p95'])} m, max {fmt(r['e_final_max'])} m.")
     return out
 
 
 def nominal_finding(d: StudyData, r, ranked: pd.DataFrame) -> str:
     """The base config's point ``r`` and its rank among the ``ranked`` points."""
     pos = int(np.flatnonzero(ranked["point"].to_numpy() == r["point"])[0]) + 1
-    return (f"The base config's point ({', '.join(f'{short(k)} = {r[k]:g}' for k in d.axes)}) "
+    return (f"The base config's point ({', '.join(f'{d.label(k)} = {r[k]:g}' for k in d.axes)}) "
             f"converges in {int(r['n_converged'])} / {int(r['n'])} with median e(T) "
             f"{fmt(r['e_final_median'])} m (rank {pos} of {len(ranked)} points).")
 
 
 def best_finding(d: StudyData, best) -> str:
-    return (f"Best point: {', '.join(f'{short(k)} = {best[k]:.4g}' for k in d.axes)}: success "
+    """The best (variant, point) row of ``rank_points``: highest success, then lowest median e(T)."""
+    who = f" of {d.variant_label(int(best['variant']))}" if d.n_variants > 1 else ""
+    return (f"Best point{who}: {', '.join(f'{d.label(k)} = {best[k]:.4g}' for k in d.axes)}: success "
             f"{fmt(best['converged'], 3)}, median e(T) {fmt(best['e_final_median'])} m.")
 
 
 def grid_findings(d: StudyData) -> list[str]:
-    """One line per grid axis: success rate by value, pooled over the rest; where the diverged lie."""
+    """One line per grid axis (and variant, when several): success rate by value, pooled over the
+    other axes; where the diverged lie."""
     out = []
-    for key in d.grid_axes():
-        g = d.traj.groupby(key)["converged"].mean()
-        out.append(f"Success rate by {short(key)}: " + ", ".join(
-            f"{shown(key, v):g} → {100 * r:.0f} %" for v, r in g.items()) + " (pooled over the other axes).")
-    if d.traj["diverged"].any() and d.grid_axes():
-        div = d.traj[d.traj["diverged"].astype(bool)]
-        parts = []
+    many = d.n_variants > 1
+    groups = [(v, g) for v, g in d.traj.groupby("variant", sort=True)] if many else [(None, d.traj)]
+    for v, traj in groups:
+        who = f" for {d.variant_label(v)}" if many else ""  # type: ignore[arg-type]  # v: a variant number
         for key in d.grid_axes():
-            vals = np.unique(div[key])
-            if len(vals) < d.traj[key].nunique():
-                parts.append(f"{short(key)} ∈ {{{', '.join(f'{shown(key, v):g}' for v in vals)}}}")
-        if parts:
-            out.append(f"All {len(div)} diverged trajectories have " + " and ".join(parts) + ".")
+            g = traj.groupby(key)["converged"].mean()
+            out.append(f"Success rate by {d.label(key)}{who}: " + ", ".join(
+                f"{shown(key, x):g} → {100 * r:.0f} %" for x, r in g.items()) + " (pooled over the other axes).")
+        if traj["diverged"].any() and d.grid_axes():
+            div = traj[traj["diverged"].astype(bool)]
+            parts = []
+            for key in d.grid_axes():
+                vals = np.unique(div[key])
+                if len(vals) < traj[key].nunique():
+                    parts.append(f"{d.label(key)} ∈ {{{', '.join(f'{shown(key, x):g}' for x in vals)}}}")
+            if parts:
+                out.append(f"All {len(div)} diverged trajectories{who} have " + " and ".join(parts) + ".")
     return out
 
 
@@ -330,31 +298,11 @@ def roa_sentence(cells: pd.DataFrame, a: str, b: str) -> str:
             f"in every trajectory, {none} diverge in every one, {len(cells) - full - none} are mixed.")
 
 
-_WORDS = {"e_final": "the final error e(T)", "tau_u_tv": "surge chattering TV(τu)",
-          "tau_r_tv": "yaw chattering TV(τr)", "failed": "failure", "diverged": "divergence"}
-
-
-def sensitivity_findings(sens: pd.DataFrame) -> list[str]:
-    """The strongest rank correlation of each main metric, and the metrics that no input correlates with."""
-    out, unrelated = [], []
-    for m, word in _WORDS.items():
-        s = sens[(sens["metric"] == m) & sens["rho"].notna()]
-        if len(s) and (s["p"] >= 0.01).all():
-            unrelated.append(word)
-        elif len(s):
-            top = s.loc[s["rho"].abs().idxmax()]
-            ptxt = "p < 1e-300" if top["p"] == 0 else f"p = {top['p']:.2g}"
-            out.append(f"Strongest rank correlation with {word}: **{short(top['input'])}** "
-                       f"(Spearman ρ = {top['rho']:.3f}, {ptxt}, n = {int(top['n'])}).")
-    if unrelated:
-        out.append("No swept input is rank-correlated (p < 0.01) with " + ", ".join(unrelated)
-                   + ": where there is a dependence, it is not monotone.")
-    return out
-
-
-def failure_finding(fb: dict, verb: str) -> str:
-    """The 2-D box of the two inputs that confine the ``fb`` trajectories most."""
+def failure_finding(fb: dict, verb: str, n_variants: int = 1) -> str:
+    """The 2-D box of the two inputs that confine the ``fb`` trajectories most (over every variant:
+    the sentence says so when there are several)."""
     k1, k2 = fb["narrowest"][:2]
-    return (f"All {fb['n_bad']} trajectories that {verb} have " + " and ".join(
-        f"{short(k)} ∈ [{fb['box'][k][0]:.4g}, {fb['box'][k][1]:.4g}]" for k in (k1, k2))
+    over = f" (of all {n_variants} variants together)" if n_variants > 1 else ""
+    return (f"All {fb['n_bad']} trajectories{over} that {verb} have " + " and ".join(
+        f"{labels_for(fb['narrowest'])[k]} ∈ [{fb['box'][k][0]:.4g}, {fb['box'][k][1]:.4g}]" for k in (k1, k2))
         + f"; {fb['n_bad_inside2']} of the {fb['n_inside2']} trajectories in that box {verb}.")

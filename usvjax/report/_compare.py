@@ -7,24 +7,31 @@ Pairing. Trajectory ``i`` of variant ``v`` has the random key of index ``i mod (
 same key index share disturbance draws, plant factors and initial offsets: they are a *pair*.
 Pairs are matched by that index, never by row position.
 
-Tests, for variants ``a`` (first) and ``b`` (second), differences ``b - a``:
+Tests, for variants ``a`` (first) and ``b`` (second), differences ``b - a``; each row of the
+paired table states one quantity, its estimate, its 95 % interval, its p-value and its verdict,
+and the verdict is the interval's (it excludes 0), which agrees with ``p < ALPHA`` by construction
+(``usvjax.stats``):
 
-- success (converged): McNemar's exact test, the two-sided binomial test (p = 1/2) of the
-  discordant pairs (only ``a`` or only ``b`` succeeded); a pair where either trajectory diverged
-  is a failure of that one, like any other failure. The difference of the success rates has a
-  paired-bootstrap interval.
-- each continuous metric (``METRICS_COMPARED``; lower is better for all): the median and the mean
-  of the paired differences, each with a 95 % percentile interval from a paired bootstrap
-  (``N_BOOT`` resamples of the pairs, seeded with ``SEED``: deterministic), and the Wilcoxon
-  signed-rank p-value (zero differences dropped; exact up to 50 differences without ties, else
-  the normal approximation; p = 1 when every difference is zero). A pair in which either
-  trajectory diverged (or has a non-finite value) is excluded; the number excluded is reported.
+- success (converged and not diverged; a diverged trajectory is a failure like any other):
+  McNemar's exact test of the discordant pairs; the quantity is the difference of the success
+  rates ``rate_b - rate_a`` with the conditional exact (Clopper–Pearson) interval
+  (``usvjax.stats.mcnemar_exact``).
+- each continuous metric (``METRICS_COMPARED``; lower is better for all): the Wilcoxon signed-rank
+  test of the paired differences; the quantity is their pseudo-median (the location the test is
+  about), estimated by Hodges–Lehmann with the interval that inverts the same test
+  (``usvjax.stats.wilcoxon_hl``); beside it the mean difference with a paired-bootstrap interval
+  (``N_BOOT`` resamples of the pairs, seed ``SEED``: deterministic; no verdict). A pair in which
+  either trajectory diverged (or has a non-finite value) is excluded; the number excluded is shown.
 
 Ranking (``ranking``): success rate highest first; each continuous metric by the median over the
 variant's non-diverged trajectories, lowest first (ties: variant order). The lead of the best over
-the second is *significant* when their paired test gives p < ``ALPHA`` and the pairs favour the
-best (more pairs where only the best succeeded; a positive median of ``second - best``).
-p-values are per test, not adjusted for the number of metrics and pairs.
+the second is tested on that same quantity: success, McNemar (rate difference, exact interval);
+a metric, the difference of the two medians ``median(second) - median(best)`` with a paired-
+bootstrap percentile interval (the pairs resampled together, each side's median over its own
+non-diverged trajectories in the resample, so the estimate is the ranked difference itself). The
+lead is *significant* when that interval excludes 0 on the best's side; with fewer than
+``MIN_BOOTSTRAP_PAIRS`` pairs no bootstrap verdict is given (the paired table's exact Wilcoxon test
+still is). p-values are per test, not adjusted for the number of metrics and pairs.
 """
 
 from __future__ import annotations
@@ -37,72 +44,21 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from ..study import wilson
+from ..stats import compared, mcnemar_exact, paired_bootstrap, summarize, wilcoxon_hl
 
-METRICS_COMPARED = ("e_final", "e_rms", "effort", "tau_u_tv", "tau_r_tv", "tau_u_max", "tau_r_max")
-"""The continuous metrics compared (lower is better for each)."""
+METRICS_COMPARED = compared()
+"""The continuous metrics compared (lower is better for each; declared in ``usvjax.stats``)."""
 SUCCESS = "success"
 N_BOOT = 2000
 SEED = 0
 LEVEL = 0.95
-ALPHA = 0.05
+ALPHA = 1 - LEVEL
 ALL_PAIRS_UP_TO = 4  # up to this many variants every pair is compared, above only against the first
+MIN_BOOTSTRAP_PAIRS = 10  # below: no percentile-bootstrap verdict (its coverage is poor)
 
-
-# ---------------------------------------------------------------------------------------------
-# the tests
-
-
-def mcnemar_exact(success_a, success_b) -> tuple[int, int, float]:
-    """``(n_a_only, n_b_only, p)``: discordant pairs (only a / only b succeeded) and McNemar's exact
-    two-sided p-value, the binomial test of ``n_b_only`` in ``n_a_only + n_b_only`` at 1/2 (1 if none)."""
-    from scipy.stats import binomtest
-
-    a = np.asarray(success_a, dtype=bool)
-    b = np.asarray(success_b, dtype=bool)
-    n_a, n_b = int((a & ~b).sum()), int((b & ~a).sum())
-    p = float(binomtest(n_b, n_a + n_b, 0.5).pvalue) if n_a + n_b else 1.0
-    return n_a, n_b, p
-
-
-def bootstrap_ci(
-    x, statistic=np.median, n_boot: int = N_BOOT, seed: int = SEED, level: float = LEVEL
-) -> tuple[float, float]:
-    """Percentile interval of ``statistic`` of the paired values ``x`` (e.g. differences) over
-    ``n_boot`` resamples of the pairs with replacement; resample ``k`` is
-    ``x[default_rng(seed).integers(0, n, n)]``, the k-th draw of one stream (deterministic)."""
-    x = np.asarray(x, dtype=np.float64)
-    n = x.size
-    if n == 0:
-        return np.nan, np.nan
-    rng = np.random.default_rng(seed)
-    block = max(1, min(n_boot, 4_000_000 // n))  # resamples drawn at once (bounded memory, same stream)
-    stats = np.empty(n_boot)
-    for k in range(0, n_boot, block):
-        m = min(block, n_boot - k)
-        stats[k : k + m] = statistic(x[rng.integers(0, n, size=(m, n))], axis=1)
-    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
-    return float(lo), float(hi)
-
-
-def wilcoxon_p(d) -> float:
-    """Two-sided Wilcoxon signed-rank p-value of the paired differences ``d``: zero differences
-    dropped (``zero_method="wilcox"``), then scipy's exact distribution for up to 50 differences
-    without ties in |d|, else its normal approximation with the tie correction (scipy's own
-    ``method="auto"`` would run a slow permutation test on small samples with ties); 1 when every
-    difference is zero, NaN when there is none."""
-    from scipy.stats import wilcoxon
-
-    d = np.asarray(d, dtype=np.float64)
-    if d.size == 0:
-        return np.nan
-    d = d[d != 0]
-    if d.size == 0:
-        return 1.0
-    exact = d.size <= 50 and np.unique(np.abs(d)).size == d.size
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return float(wilcoxon(d, method="exact" if exact else "asymptotic").pvalue)
+RATE_DIFFERENCE = "rate difference B − A (exact conditional interval)"
+PSEUDO_MEDIAN = "pseudo-median of B − A (Hodges–Lehmann, Wilcoxon interval)"
+MEDIAN_DIFFERENCE = "median(2nd) − median(best) (paired bootstrap)"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -128,6 +84,19 @@ def paired(traj: pd.DataFrame, a: int, b: int, per_variant: int) -> pd.DataFrame
     return m
 
 
+def _success_pairs(m: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    sa = m["converged_a"].to_numpy(bool) & ~m["diverged_a"].to_numpy(bool)
+    sb = m["converged_b"].to_numpy(bool) & ~m["diverged_b"].to_numpy(bool)
+    return sa, sb
+
+
+def _side_values(m: pd.DataFrame, c: str, side: str) -> np.ndarray:
+    """Column ``c`` of one side of the pairs, NaN where that trajectory diverged or is not finite."""
+    x = m[f"{c}_{side}"].to_numpy(np.float64).copy()
+    x[m[f"diverged_{side}"].to_numpy(bool) | ~np.isfinite(x)] = np.nan
+    return x
+
+
 def compare_pair(
     traj: pd.DataFrame,
     a: int,
@@ -137,65 +106,76 @@ def compare_pair(
     n_boot: int = N_BOOT,
     seed: int = SEED,
 ) -> pd.DataFrame:
-    """One row per test of ``b`` against ``a`` (success first, then ``metrics``): ``n_pairs``,
-    ``n_excluded``, ``value_a`` / ``value_b`` (success rates; medians over the pairs used), ``diff``
-    (rate difference; median of ``b - a``), ``ci_lo`` / ``ci_hi``, ``n_b_better`` / ``n_a_better``
-    (success: only b / only a succeeded; metrics: pairs with b lower / a lower) and ``p``."""
+    """One row per test of ``b`` against ``a`` (success first, then ``metrics``): ``test``,
+    ``estimator`` (the quantity), ``n_pairs``, ``n_excluded``, ``n_zero`` (zero differences, left
+    out by the signed-rank test), ``value_a`` / ``value_b`` (success rates; medians over the pairs
+    used), ``diff`` (the estimate), ``ci_lo`` / ``ci_hi`` (its 95 % interval), ``mean_diff``,
+    ``mean_ci_lo``, ``mean_ci_hi`` (metrics: the mean difference, paired bootstrap), ``n_b_better``
+    / ``n_a_better`` (success: only b / only a succeeded; metrics: pairs with b lower / a lower),
+    ``p`` and ``significant`` (the interval excludes 0; the same as p < ``ALPHA``)."""
     m = paired(traj, a, b, per_variant)
-    div_a, div_b = m["diverged_a"].to_numpy(bool), m["diverged_b"].to_numpy(bool)
-    sa, sb = m["converged_a"].to_numpy(bool) & ~div_a, m["converged_b"].to_numpy(bool) & ~div_b  # diverged: failed
-    n_a, n_b, p = mcnemar_exact(sa, sb)
-    ds = sb.astype(float) - sa.astype(float)
-    lo, hi = bootstrap_ci(ds, np.mean, n_boot, seed)
+    sa, sb = _success_pairs(m)
+    mc = mcnemar_exact(sa, sb, LEVEL)
+    nan = np.nan
     rows = [
         {
             "metric": SUCCESS,
             "test": "McNemar exact",
+            "estimator": RATE_DIFFERENCE,
             "n_pairs": len(m),
             "n_excluded": 0,
-            "value_a": sa.mean() if len(m) else np.nan,
-            "value_b": sb.mean() if len(m) else np.nan,
-            "diff": ds.mean() if len(m) else np.nan,
-            "ci_lo": lo,
-            "ci_hi": hi,
-            "mean_diff": ds.mean() if len(m) else np.nan,
-            "mean_ci_lo": lo,
-            "mean_ci_hi": hi,
-            "n_b_better": n_b,
-            "n_a_better": n_a,
-            "p": p,
+            "n_zero": len(m) - mc.n_a_only - mc.n_b_only,
+            "value_a": sa.mean() if len(m) else nan,
+            "value_b": sb.mean() if len(m) else nan,
+            "diff": mc.diff,
+            "ci_lo": mc.ci_lo,
+            "ci_hi": mc.ci_hi,
+            "mean_diff": nan,
+            "mean_ci_lo": nan,
+            "mean_ci_hi": nan,
+            "n_b_better": mc.n_b_only,
+            "n_a_better": mc.n_a_only,
+            "p": mc.pvalue,
         }
     ]
-    ok = ~(div_a | div_b)
     for c in metrics:
-        xa, xb = m[f"{c}_a"].to_numpy(np.float64), m[f"{c}_b"].to_numpy(np.float64)
-        use = ok & np.isfinite(xa) & np.isfinite(xb)
+        xa, xb = _side_values(m, c, "a"), _side_values(m, c, "b")
+        use = np.isfinite(xa) & np.isfinite(xb)
         d = xb[use] - xa[use]
-        lo, hi = bootstrap_ci(d, np.median, n_boot, seed)
-        mlo, mhi = bootstrap_ci(d, np.mean, n_boot, seed)
+        w = wilcoxon_hl(d, LEVEL)
+        mean = paired_bootstrap(xa[use], xb[use], "mean_difference", n_boot, seed, LEVEL)
         rows.append(
             {
                 "metric": c,
                 "test": "Wilcoxon signed-rank",
+                "estimator": PSEUDO_MEDIAN,
                 "n_pairs": int(use.sum()),
                 "n_excluded": int((~use).sum()),
-                "value_a": np.median(xa[use]) if d.size else np.nan,
-                "value_b": np.median(xb[use]) if d.size else np.nan,
-                "diff": np.median(d) if d.size else np.nan,
-                "ci_lo": lo,
-                "ci_hi": hi,
-                "mean_diff": d.mean() if d.size else np.nan,
-                "mean_ci_lo": mlo,
-                "mean_ci_hi": mhi,
+                "n_zero": int(w.n_zero),
+                "value_a": np.median(xa[use]) if d.size else nan,
+                "value_b": np.median(xb[use]) if d.size else nan,
+                "diff": w.estimate,
+                "ci_lo": w.ci_lo,
+                "ci_hi": w.ci_hi,
+                "mean_diff": mean.estimate,
+                "mean_ci_lo": mean.ci_lo,
+                "mean_ci_hi": mean.ci_hi,
                 "n_b_better": int((d < 0).sum()),
                 "n_a_better": int((d > 0).sum()),
-                "p": wilcoxon_p(d),
+                "p": w.pvalue,
             }
         )
     out = pd.DataFrame(rows)
+    out["significant"] = excludes_zero(out["ci_lo"], out["ci_hi"])
     out.insert(0, "b", b)
     out.insert(0, "a", a)
     return out
+
+
+def excludes_zero(lo, hi) -> np.ndarray:
+    """True where the interval [lo, hi] lies on one side of 0 (NaN bounds: False)."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    return (lo > 0) | (hi < 0)
 
 
 def comparison_pairs(n_variants: int) -> list[tuple[int, int]]:
@@ -209,40 +189,27 @@ def comparison_pairs(n_variants: int) -> list[tuple[int, int]]:
 # per variant, ranking, the whole comparison
 
 
-def variant_stats(traj: pd.DataFrame, n_variants: int, metrics: Sequence[str] = METRICS_COMPARED) -> pd.DataFrame:
-    """Per variant: ``n``, ``n_diverged``, ``n_converged``, the success rate with its Wilson 95 %
-    interval, and per metric the median and p95 over its non-diverged trajectories (``n_<metric>``
-    of them have a finite value)."""
-    out = []
-    for v in range(n_variants):
-        sub = traj[traj["variant"] == v]
-        n, k = len(sub), int((sub["converged"].astype(bool) & ~sub["diverged"].astype(bool)).sum())
-        lo, hi = wilson(k, n)
-        row = {
-            "variant": v,
-            "n": n,
-            "n_diverged": int(sub["diverged"].sum()),
-            "n_converged": k,
-            "converged": k / n if n else np.nan,
-            "converged_lo": float(lo),
-            "converged_hi": float(hi),
-        }
-        ok = sub[~sub["diverged"].astype(bool)]
-        for c in metrics:
-            x = ok[c].to_numpy(np.float64)
-            x = x[np.isfinite(x)]
-            row[f"n_{c}"] = x.size
-            row[f"{c}_median"] = np.median(x) if x.size else np.nan
-            row[f"{c}_p95"] = np.quantile(x, 0.95) if x.size else np.nan
-        out.append(row)
-    return pd.DataFrame(out)
+def variant_stats(traj: pd.DataFrame, n_variants: int | None = None) -> pd.DataFrame:
+    """Per variant, the statistics layer's group summary (``usvjax.stats.summarize`` by
+    ``variant``): ``n``, ``n_diverged``, ``n_converged``, the success rate with its Wilson and
+    Clopper–Pearson 95 % intervals, the declared medians / p95 of every metric over its non-
+    diverged trajectories, and ``n_<metric>`` (how many of them have a finite value)."""
+    out = summarize(traj, ("variant",))
+    if n_variants is not None and list(out["variant"]) != list(range(n_variants)):
+        raise ValueError(f"expected variants 0..{n_variants - 1}, got {list(out['variant'])}")
+    ok = ~traj["diverged"].to_numpy(bool)
+    for c in METRICS_COMPARED:
+        finite = ok & np.isfinite(traj[c].to_numpy(np.float64))
+        out[f"n_{c}"] = pd.Series(finite).groupby(traj["variant"].to_numpy()).sum().reindex(out["variant"]).to_numpy()
+    return out
 
 
 @dataclasses.dataclass
 class Comparison:
     """``variants`` (``variant_stats``), ``paired`` (``compare_pair`` rows of ``pairs``) and
-    ``ranking`` (one row per metric: ``order`` best first, ``best``, ``second`` and the paired
-    test of ``second`` against ``best``: ``diff``, ``ci_lo``, ``ci_hi``, ``p``, ``significant``)."""
+    ``ranking`` (one row per metric: ``order`` best first, ``best``, ``second`` and the test of the
+    lead on the ranked quantity: ``estimator``, ``diff``, ``ci_lo``, ``ci_hi``, ``p``, ``verdict``,
+    ``significant``)."""
 
     labels: list[str]
     variants: pd.DataFrame
@@ -264,8 +231,9 @@ class Comparison:
             p.insert(3, "label_b", p["b"].map(lab))
             r = self.ranking.copy()
             r["order"] = [order_text(o, t, self.labels) for o, t in zip(r["order"], r["ties"])]
-            r.insert(r.columns.get_loc("best") + 1, "best_label", r["best"].map(lab))
-            r.insert(r.columns.get_loc("second") + 1, "second_label", r["second"].map(lab))
+            # the column names are unique, so get_loc gives an int
+            r.insert(r.columns.get_loc("best") + 1, "best_label", r["best"].map(lab))  # type: ignore[operator, arg-type]
+            r.insert(r.columns.get_loc("second") + 1, "second_label", r["second"].map(lab))  # type: ignore[operator, arg-type]
             parts += [p.assign(table="paired"), r.drop(columns="ties").assign(table="ranking")]
         f = pd.concat(parts, ignore_index=True)
         ints = [c for c in f.columns if c in ("variant", "a", "b", "best", "second") or c.startswith("n")]
@@ -281,6 +249,40 @@ def order_text(order, ties, labels) -> str:
     return out
 
 
+def _median_difference(xa: np.ndarray, xb: np.ndarray, axis: int) -> np.ndarray:
+    """median(xb) - median(xa), each over its finite values (NaN: a diverged trajectory)."""
+    return np.nanmedian(xb, axis=axis) - np.nanmedian(xa, axis=axis)
+
+
+def lead(
+    traj: pd.DataFrame, best: int, second: int, per_variant: int, metric: str, n_boot: int = N_BOOT,
+    seed: int = SEED,
+) -> dict:
+    """The test of ``best``'s lead over ``second`` on the quantity ranked: ``estimator``, ``n_pairs``,
+    ``diff`` (2nd − best), ``ci_lo``, ``ci_hi``, ``p`` (McNemar's; NaN for a metric: the bootstrap
+    gives none), ``significant`` (the interval excludes 0 on the best's side), ``verdict``."""
+    m = paired(traj, best, second, per_variant)
+    if metric == SUCCESS:
+        sa, sb = _success_pairs(m)
+        r = mcnemar_exact(sa, sb, LEVEL)
+        sig = bool(r.ci_hi < 0)  # the 2nd's rate lower than the best's
+        return {"estimator": "rate(2nd) − rate(best) (McNemar exact)", "n_pairs": len(m), "diff": r.diff,
+                "ci_lo": r.ci_lo, "ci_hi": r.ci_hi, "p": r.pvalue, "significant": sig,
+                "verdict": "significant" if sig else "not significant"}
+    xa, xb = _side_values(m, metric, "a"), _side_values(m, metric, "b")
+    n_used = int((np.isfinite(xa) & np.isfinite(xb)).sum())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN resample gives NaN, as meant
+        diff = float(_median_difference(xa, xb, 0)) if np.isfinite(xa).any() and np.isfinite(xb).any() else np.nan
+        if n_used < MIN_BOOTSTRAP_PAIRS:
+            return {"estimator": MEDIAN_DIFFERENCE, "n_pairs": n_used, "diff": diff, "ci_lo": np.nan,
+                    "ci_hi": np.nan, "p": np.nan, "significant": False, "verdict": "too few pairs"}
+        boot = paired_bootstrap(xa, xb, _median_difference, n_boot, seed, LEVEL)
+    sig = bool(boot.ci_lo > 0)
+    return {"estimator": MEDIAN_DIFFERENCE, "n_pairs": n_used, "diff": diff, "ci_lo": boot.ci_lo, "ci_hi": boot.ci_hi,
+            "p": np.nan, "significant": sig, "verdict": "significant" if sig else "not significant"}
+
+
 def ranking(
     traj: pd.DataFrame,
     variants: pd.DataFrame,
@@ -290,10 +292,9 @@ def ranking(
     seed: int = SEED,
 ) -> pd.DataFrame:
     """Per metric (success first): ``order`` (the variants best first), ``ties`` (neighbours in
-    ``order`` with equal values), ``best``, ``second``, the paired test of the second against the
-    best (``diff`` = second - best: positive favours the best for a metric, negative for the
-    success rate; ``ci_lo``, ``ci_hi``, ``p``), ``tied`` (best and second equal) and
-    ``significant`` (p < ``ALPHA``, the pairs favour the best, not tied)."""
+    ``order`` with equal values), ``best``, ``second``, ``value_best``, ``value_second`` (the
+    ranked values), the ``lead`` test of the best over the second on that quantity, ``tied``
+    (best and second equal: then never significant)."""
     rows = []
     vs = variants.set_index("variant")
     for c in (SUCCESS, *metrics):
@@ -305,26 +306,12 @@ def ranking(
             order = sorted(range(len(vs)), key=lambda v: (np.isnan(val[v]), val[v] if np.isfinite(val[v]) else 0.0, v))
         ties = tuple(bool(val[i] == val[j]) for i, j in zip(order, order[1:]))
         best, second = int(vs.index[order[0]]), int(vs.index[order[1]])
-        t = compare_pair(traj, best, second, per_variant, [] if c == SUCCESS else [c], n_boot, seed)
-        t = t[t["metric"] == c].iloc[0]
-        favours = t["n_a_better"] > t["n_b_better"] if c == SUCCESS else t["diff"] > 0
-        rows.append(
-            {
-                "metric": c,
-                "order": tuple(int(vs.index[v]) for v in order),
-                "ties": ties,
-                "best": best,
-                "second": second,
-                "test": t["test"],
-                "n_pairs": t["n_pairs"],
-                "diff": t["diff"],
-                "ci_lo": t["ci_lo"],
-                "ci_hi": t["ci_hi"],
-                "p": t["p"],
-                "tied": ties[0],
-                "significant": bool(np.isfinite(t["p"]) and t["p"] < ALPHA and favours and not ties[0]),
-            }
-        )
+        t = lead(traj, best, second, per_variant, c, n_boot, seed)
+        if ties[0]:
+            t = dict(t, significant=False, verdict="tied")
+        rows.append({"metric": c, "order": tuple(int(vs.index[v]) for v in order), "ties": ties, "best": best,
+                     "second": second, "value_best": val[order[0]], "value_second": val[order[1]], **t,
+                     "tied": ties[0]})
     return pd.DataFrame(rows)
 
 
@@ -341,7 +328,7 @@ def compare(
     """The paired comparison of the ``n_variants`` variants of the trajectory rows ``traj``
     (``tests=False``: the per-variant statistics only, for variants that did not share keys)."""
     labels = list(labels) if labels is not None else [f"variant {v}" for v in range(n_variants)]
-    variants = variant_stats(traj, n_variants, metrics)
+    variants = variant_stats(traj, n_variants)
     if not tests:
         return Comparison(labels, variants, [], pd.DataFrame(), pd.DataFrame(), 0)
     pairs = comparison_pairs(n_variants)

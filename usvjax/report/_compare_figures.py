@@ -74,7 +74,7 @@ def fig_comparison_success(d: StudyData, labels, variants: pd.DataFrame, path: P
     err = np.vstack(
         [rate - variants["converged_lo"].to_numpy(np.float64), variants["converged_hi"].to_numpy(np.float64) - rate]
     )
-    err = np.maximum(err, 0.0)  # a rate of 0 or 1 can sit a rounding error outside its Wilson interval
+    # usvjax.stats.wilson returns bounds that contain the rate: both error bars are >= 0
     ax.barh(y, rate, color=colours(n), alpha=0.45)
     ax.errorbar(rate, y, xerr=err, fmt="none", ecolor="k", capsize=3, lw=1)
     for v in range(n):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _claims as claims
 from ._compare import METRICS_COMPARED, SUCCESS, Comparison, order_text
 from ._labels import METRICS, fmt, fmt_rate
 
@@ -44,15 +45,25 @@ def variant_table(comp: Comparison, name: str = "variant") -> tuple[list[str], l
     return header, rows
 
 
+def _direction(r) -> str:
+    """The verdict of a paired row, in words: which variant the interval puts ahead."""
+    if not r["significant"]:
+        return "no difference shown"
+    if r["metric"] == SUCCESS:
+        return "B higher" if r["ci_lo"] > 0 else "A higher"
+    return "B lower" if r["ci_hi"] < 0 else "A lower"
+
+
 def paired_table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
     header = [
         "comparison (B vs A)",
         "metric",
         "pairs used (excluded)",
-        "B − A: difference [95 % CI]",
+        "B − A: estimate [95 % CI]",
+        "p",
+        "at 5 %",
         "B − A: mean [95 % CI]",
         "pairs B better / A better",
-        "p",
         "test",
     ]
     rows = []
@@ -63,10 +74,12 @@ def paired_table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
                 f"{comp.labels[int(r['b'])]} vs {comp.labels[int(r['a'])]}",
                 _metric_head(r["metric"]),
                 f"{int(r['n_pairs'])} ({int(r['n_excluded'])})",
-                f"{'rate difference' if success else 'median'} {fmt(r['diff'])} [{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]",
+                f"{'rate difference' if success else 'pseudo-median'} {fmt(r['diff'])} "
+                f"[{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]",
+                _p(r["p"]),
+                _direction(r),
                 "–" if success else f"{fmt(r['mean_diff'])} [{fmt(r['mean_ci_lo'])}, {fmt(r['mean_ci_hi'])}]",
                 f"{int(r['n_b_better'])} / {int(r['n_a_better'])}",
-                _p(r["p"]),
                 r["test"],
             ]
         )
@@ -78,57 +91,52 @@ def ranking_table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
         "metric",
         "ranking (best first)",
         "best",
-        "lead over the 2nd: 2nd − best [95 % CI]",
+        "lead: 2nd − best [95 % CI]",
         "p",
         "significant at 5 %",
     ]
     rows = []
     for _, r in comp.ranking.iterrows():
+        success = r["metric"] == SUCCESS
         rows.append(
             [
                 _metric_head(r["metric"]),
                 order_text(r["order"], r["ties"], comp.labels),
                 f"**{comp.labels[int(r['best'])]}**" + (" (tied)" if r["tied"] else ""),
-                f"{fmt(r['diff'])} [{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]",
-                _p(r["p"]),
-                "yes" if r["significant"] else ("no (tied)" if r["tied"] else "no"),
+                f"{'rate' if success else 'median'} difference {fmt(r['diff'])} [{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}]",
+                _p(r["p"]) if success else "–",
+                claims.verdict_word(r["verdict"]),
             ]
         )
     return header, rows
 
 
-def _verdict(r) -> str:
-    return "tied" if r["tied"] else ("significant at 5 %" if r["significant"] else "not significant at 5 %")
-
-
-def _lead(comp: Comparison, c: str) -> str:
-    """'**best** (x vs second y u; paired difference d [lo, hi] u, Wilcoxon p = ..., significant at 5 %)'."""
-    r = comp.ranking.set_index("metric").loc[c]
-    v = comp.variants.set_index("variant")
-    b, s, u = int(r["best"]), int(r["second"]), _unit(c)
-    return (
-        f"**{comp.labels[b]}** ({fmt(v.loc[b, f'{c}_median'])} vs {comp.labels[s]} "
-        f"{fmt(v.loc[s, f'{c}_median'])} {u}; paired difference {comp.labels[s]} − {comp.labels[b]} "
-        f"{fmt(r['diff'])} "
-        f"[{fmt(r['ci_lo'])}, {fmt(r['ci_hi'])}] {u}, Wilcoxon p = {_p(r['p'])}, {_verdict(r)})"
-    )
+def _paired_row(comp: Comparison, a: int, b: int, c: str):
+    """The paired-table row of metric ``c`` for the pair (a, b) in either order, and whether it is
+    reversed (its B is ``a``)."""
+    p = comp.paired
+    for x, y, rev in ((a, b, False), (b, a, True)):
+        hit = p[(p["a"] == x) & (p["b"] == y) & (p["metric"] == c)]
+        if len(hit):
+            return hit.iloc[0], rev
+    return None, False
 
 
 def findings(comp: Comparison) -> list[str]:
-    """Success, final error, effort and chattering: who leads, and whether the lead over the second
-    is significant."""
+    """Success, final error, effort and chattering: who leads, whether the lead over the second is
+    significant (on the ranked quantity), and what the pairs say where they point the other way."""
     r = comp.ranking.set_index("metric").loc[SUCCESS]
     v = comp.variants.set_index("variant")
     rate = ", ".join(f"{comp.labels[i]} {int(v.loc[i, 'n_converged'])}/{int(v.loc[i, 'n'])}" for i in r["order"])
-    out = [
-        f"**Paired comparison** ({comp.n_pairs} pairs of trajectories on the same draws): success {rate}; "
-        f"best against 2nd: McNemar exact p = {_p(r['p'])}, {_verdict(r)}."
-    ]
+    out = [claims.success_lead(comp.n_pairs, rate, comp.labels[int(r["best"])], comp.labels[int(r["second"])], r)]  # type: ignore[arg-type]
     have = set(comp.ranking["metric"])
-    if "e_final" in have:
-        out.append(f"Lowest median final error e(T): {_lead(comp, 'e_final')}.")
-    if "effort" in have:
-        out.append(f"Lowest median effort: {_lead(comp, 'effort')}.")
-    if {"tau_u_tv", "tau_r_tv"} <= have:
-        out.append(f"Least chattering: TV(τu) {_lead(comp, 'tau_u_tv')}; TV(τr) {_lead(comp, 'tau_r_tv')}.")
+    words = {"e_final": "Lowest median final error e(T)", "effort": "Lowest median effort",
+             "tau_u_tv": "Least surge chattering (median TV(τu))", "tau_r_tv": "Least yaw chattering (median TV(τr))"}
+    for c, head in words.items():
+        if c not in have:
+            continue
+        rk = comp.ranking.set_index("metric").loc[c]
+        b, s = int(rk["best"]), int(rk["second"])  # type: ignore[arg-type]  # one ranking row per metric
+        row, rev = _paired_row(comp, b, s, c)
+        out.append(claims.metric_lead(head, comp.labels[b], comp.labels[s], _unit(c), rk, row, rev))
     return out

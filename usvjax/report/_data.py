@@ -19,6 +19,7 @@ from ..study import (
     repair_command,
     writer_alive,
 )
+from ._labels import col_header, headers_for, labels_for, short, stems_for
 
 _DEFAULTS = MetricParams()
 
@@ -92,6 +93,19 @@ class StudyData:
 
     def variant_label(self, i: int) -> str:
         return self.manifest.variant_label(i)
+
+    def label(self, key: str) -> str:
+        """Name of swept input ``key`` in tables, captions and findings, unique among the study's
+        axes (``_labels.labels_for``: the short name, the full key where two short names clash)."""
+        return labels_for(self.axes).get(key) or short(key)
+
+    def header(self, key: str) -> str:
+        """Table header of swept input ``key`` (``_labels.headers_for`` over the study's axes)."""
+        return headers_for(self.axes).get(key) or col_header(key)
+
+    def stem(self, key: str) -> str:
+        """File-name part of swept input ``key``, unique among the study's axes (``_labels.stems_for``)."""
+        return stems_for(self.axes).get(key) or stems_for([key])[key]
 
     @property
     def n_variants(self) -> int:

@@ -27,10 +27,12 @@ import pandas as pd
 from . import _analysis as an
 from . import _compare as cmp
 from . import _compare_text as ctext
+from . import _outdir
+from . import _sensitivity as sn
 from ._compare_figures import fig_comparison_ecdf, fig_comparison_success
 from ._data import StudyData, load
 from ._html import to_html, to_markdown
-from ._labels import col_header, fmt, short
+from ._labels import fmt
 from ._maps import fig_heatmaps, fig_roa
 from ._study_figures import (
     fig_distributions,
@@ -101,11 +103,11 @@ def write_report(root: str | Path, out: str | Path | None = None, worst: int = W
 def _write_report(root, out, worst: int) -> Report:
     d = load(root)
     out = Path(out) if out is not None else d.root / "report"
-    out.mkdir(parents=True, exist_ok=True)
+    _outdir.prepare(out)  # removes the files the previous report wrote there, only those
     doc = _Draft(d, out, str(root))
     _introduction(doc)
     findings_at = len(doc.blocks)  # the key findings go here, once all sections have added theirs
-    doc.findings += an.overall_findings(d.traj)
+    doc.findings += an.overall_findings(d.traj, _labels(d))
     _summary(doc)
     if d.n_variants > 1:
         _comparison(doc)
@@ -129,6 +131,7 @@ def _write_report(root, out, worst: int) -> Report:
     md.write_text(to_markdown(doc.blocks))
     ht = out / "report.html"
     ht.write_text(to_html(doc.blocks, f"usvjax report: {d.name} ({d.hash})"))
+    _outdir.record(out, [md, ht, *doc.figures, *doc.csvs], d.hash)
     return Report(out, md, ht, doc.figures, doc.csvs, doc.findings)
 
 
@@ -148,8 +151,9 @@ def _introduction(doc: _Draft) -> None:
              + (" (dirty)" if man.git_dirty else "") + ".")
     doc.text(f"Success means converged: {d.success_text} (`metrics.band`, `metrics.psi_band`) at the end and not "
              f"diverged (e > {value('simulation.divergence_bound')} m). Diverged trajectories count as failures "
-             "and are left out of every error, time, chattering and effort statistic. Intervals are "
-             "Wilson 95 % score intervals. Swept inputs:")
+             "and are left out of every error, time, chattering and effort statistic. Success rates carry the "
+             "Wilson 95 % score interval (and, in the key findings, the exact Clopper–Pearson one). Every "
+             "statistic is computed within each variant. Swept inputs:")
     doc.blocks.append(("ul", an.describe_axes(d) or ["none (one point)"]))
 
 
@@ -196,16 +200,18 @@ def _comparison(doc: _Draft) -> None:
                  "draws: trajectory i of every variant has the random key of index i mod (points × seeds) = point · "
                  "seeds + seed, so the trajectories of two variants with the same point and seed share the "
                  "disturbance draws, plant factors and initial offsets and form a pair "
-                 f"({comp.n_pairs} pairs per comparison). Success is compared by McNemar's exact test (the two-sided "
-                 "binomial test of the discordant pairs at 1/2), a diverged trajectory counting as a failure, and "
-                 "the difference of the success rates gets a paired-bootstrap interval. Each continuous metric is "
-                 "compared by the median and the mean of the paired differences B − A, each with a 95 % percentile "
-                 f"interval from a paired bootstrap ({cmp.N_BOOT} resamples of the pairs, seed {cmp.SEED}), and the "
-                 "Wilcoxon "
-                 "signed-rank p-value (zero differences dropped; exact up to 50 differences without ties, else the "
-                 "normal approximation; p = 1 when all are zero). A pair in which either trajectory diverged is "
-                 "excluded from the continuous metrics (the number excluded is shown). Lower is better for every "
-                 "continuous metric. p-values are per test, not adjusted for the number of metrics and pairs.")
+                 f"({comp.n_pairs} pairs per comparison). Each row of the paired table states one quantity with its "
+                 "estimate, 95 % interval, p-value and verdict, and the verdict is the interval's (it excludes 0), "
+                 "which agrees with p < 0.05 by construction. Success: the difference of the success rates B − A, "
+                 "McNemar's exact test of the discordant pairs with the conditional exact (Clopper–Pearson) "
+                 "interval; a diverged trajectory counts as a failure. Each continuous metric: the pseudo-median of "
+                 "the paired differences B − A (the location the Wilcoxon signed-rank test is about), estimated by "
+                 "Hodges–Lehmann with the interval that inverts that test (zero differences dropped; exact "
+                 "distribution up to 50 differences without ties, else the normal approximation), and beside it "
+                 f"the mean difference with a paired-bootstrap interval ({cmp.N_BOOT} resamples of the pairs, seed "
+                 f"{cmp.SEED}; no verdict). A pair in which either trajectory diverged is excluded from the "
+                 "continuous metrics (the number excluded is shown). Lower is better for every continuous metric. "
+                 "p-values are per test, not adjusted for the number of metrics and pairs.")
     else:
         doc.text("**These variants did not run on the same draws**: the study was made by an earlier usvjax, "
                  "whose variants had keys of their own, so no paired test is made. Run the sweep again with this "
@@ -219,9 +225,10 @@ def _comparison(doc: _Draft) -> None:
                   "B / only A converged; metrics, pairs with B lower / A lower.")
         doc.table(*ctext.ranking_table(comp), "Ranking per metric: success rate highest first, every other metric by "
                   "its median over the non-diverged trajectories lowest first; '=' marks equal values (a tie). The "
-                  f"lead of the best is significant when the paired test of the 2nd against it has p < {cmp.ALPHA:g} "
-                  "and the pairs favour the best (more pairs where only the best converged; a positive median of "
-                  "2nd − best).")
+                  "lead of the best is tested on the ranked quantity itself: success, the rate difference 2nd − best "
+                  "(McNemar exact, exact interval); a metric, median(2nd) − median(best) with a paired-bootstrap "
+                  f"95 % interval ({cmp.N_BOOT} resamples of the pairs; no verdict with fewer than "
+                  f"{cmp.MIN_BOOTSTRAP_PAIRS} pairs). Significant: the interval excludes 0 on the best's side.")
     doc.figure(*fig_comparison_success(d, labels, comp.variants, doc.out / "comparison_success.png"))
     for c in cmp.METRICS_COMPARED:
         doc.figure(*fig_comparison_ecdf(d, c, labels, doc.out / f"comparison_ecdf_{c}.png", is_paired))
@@ -262,8 +269,7 @@ def _grid_maps(doc: _Draft, pairs: list[tuple[str, str]]) -> None:
         return
     doc.section("Gain / parameter grid")
     for a, b in pairs:
-        name = f"heatmap_{short(a)}_{short(b)}.png".replace(" ", "").replace("[", "").replace("]", "")
-        p, cap, _ = fig_heatmaps(doc.d, a, b, doc.out / name)
+        p, cap, _ = fig_heatmaps(doc.d, a, b, doc.out / f"heatmap_{doc.d.stem(a)}_{doc.d.stem(b)}.png")
         doc.figure(p, cap)
     doc.findings += an.grid_findings(doc.d)
 
@@ -279,27 +285,40 @@ def _region_of_attraction(doc: _Draft, pairs: list[tuple[str, str]]) -> None:
         doc.figure(*fig_roa_scatter(d, a, b, doc.out / "roa_scatter.png"))
         return
     for a, b in pairs:
-        p, cap, cells = fig_roa(d, a, b, doc.out / f"roa_{short(a).split()[0]}_{short(b).split()[0]}.png")
+        p, cap, cells = fig_roa(d, a, b, doc.out / f"roa_{d.stem(a)}_{d.stem(b)}.png")
         doc.figure(p, cap)
         txt = an.roa_sentence(cells, a, b)
         doc.text(txt)
         doc.findings.append(txt)
 
 
+def _labels(d: StudyData) -> list[str]:
+    """The variants' labels, as in the comparison (the value alone when one key varies)."""
+    return cmp.short_labels(d.manifest.variants) if d.n_variants > 1 else [d.variant_label(0)]
+
+
 def _sensitivity(doc: _Draft) -> None:
-    """Spearman correlations of the metrics with the swept inputs (table, CSV, findings, scatter plots)."""
+    """Spearman correlations of the metrics with the swept inputs, within each variant (table, CSV,
+    findings, scatter plots)."""
     d = doc.d
-    sens = an.sensitivity(d)
+    sens = sn.sensitivity(d)
     doc.csv(sens, "sensitivity.csv")
-    doc.table(*an.sensitivity_table(d.axes, sens), "Spearman ρ of each metric with each swept input (bold: "
-                                                   "p < 0.01). Error, time and chattering metrics over the "
-                                                   "non-diverged trajectories; 'failed' and 'diverged' (0/1) over "
-                                                   "all. All values with p and n: `sensitivity.csv`.")
-    doc.findings += an.sensitivity_findings(sens)
+    many = d.n_variants > 1
+    doc.table(*sn.sensitivity_table(d.axes, sens, _labels(d), name=d.label),
+              "Spearman ρ of each metric with each swept input" + (", within each variant" if many else "")
+              + " (bold: significant, Holm-adjusted p < 0.01 over the inputs tested for that metric"
+              + (" and variant" if many else "") + "; p exact over all pairings for n ≤ 9, else the t "
+              "approximation). Error, time and chattering metrics over the non-diverged trajectories; 'failed' "
+              "and 'diverged' (0/1) over all. All values with p, adjusted p, method and n: `sensitivity.csv`.")
+    doc.findings += sn.sensitivity_findings(sens, _labels(d), name=d.label)
     if d.method != "grid":
-        doc.figure(*fig_scatter(d, sens, "e_final", doc.out / "scatter_e_final.png"))
-        if d.traj["tau_r_tv"].notna().any():
-            doc.figure(*fig_scatter(d, sens, "tau_r_tv", doc.out / "scatter_tau_r_tv.png"))
+        for v in range(d.n_variants):
+            dv = dataclasses.replace(d, traj=d.traj[d.traj["variant"] == v]) if many else d
+            sv = sens[sens["variant"] == v]
+            tail = f"_{v}" if many else ""
+            doc.figure(*fig_scatter(dv, sv, "e_final", doc.out / f"scatter_e_final{tail}.png"))
+            if not many and d.traj["tau_r_tv"].notna().any():
+                doc.figure(*fig_scatter(dv, sv, "tau_r_tv", doc.out / "scatter_tau_r_tv.png"))
 
 
 def _failure_regions(doc: _Draft) -> None:
@@ -316,11 +335,11 @@ def _failure_regions(doc: _Draft) -> None:
         k1, k2 = fb["narrowest"][:2] if len(d.axes) >= 2 else (fb["narrowest"][0], None)
         cap = f"Parameter region where trajectories {word}: the inputs of the {fb['n_bad']} such trajectories"
         if not grid and k2 is not None:
-            cap += (f", most confined first. The box {short(k1)} × {short(k2)} holds {fb['n_inside2']} of the "
+            cap += (f", most confined first. The box {d.label(k1)} × {d.label(k2)} holds {fb['n_inside2']} of the "
                     f"{len(d.traj)} trajectories; {fb['n_bad_inside2']} of them {verb}.")
         doc.table(header, rows, cap + ("" if cap.endswith(".") else "."))
         if not grid and k2 is not None and fb["width"][k2] < 0.5:
-            doc.findings.append(an.failure_finding(fb, verb))
+            doc.findings.append(an.failure_finding(fb, verb, d.n_variants))
         if not grid and what == "failed" and len(d.axes) >= 2:
             p, cap, _ = fig_failure_pair(d, fb, doc.out / "failure_region.png")
             doc.figure(p, cap)
@@ -336,7 +355,7 @@ def _worst_cases(doc: _Draft, worst: int) -> None:
               "t_diverged", "e_final", "e_rms", "e_max", "t_converged", "tau_u_max", "tau_r_max", "tau_r_tv"]].copy()
     wcsv["command"] = commands
     doc.csv(wcsv, "worst.csv")
-    header = ["trajectory", *(["variant"] if d.n_variants > 1 else []), "seed", *[col_header(k) for k in d.axes],
+    header = ["trajectory", *(["variant"] if d.n_variants > 1 else []), "seed", *[d.header(k) for k in d.axes],
               "outcome", "e(T) [m]", "max e [m]", "max τr [N m]"]  # e(T): '–' if diverged
     body = []
     for _, r in w.iterrows():

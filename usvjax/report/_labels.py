@@ -5,6 +5,9 @@ the recorded channels, and the number formats of the tables."""
 from __future__ import annotations
 
 import math
+import re
+from collections import Counter
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -54,6 +57,38 @@ def col_header(key: str) -> str:
     if key.startswith("initial."):
         return f"{short(key)} [{FIELDS[key].unit}]"
     return short(key)
+
+
+def labels_for(keys: Iterable[str]) -> dict[str, str]:
+    """Name of each of ``keys`` (a study's swept inputs) in tables, captions and findings: its
+    ``short`` name where no other of ``keys`` has the same one, else the full key (so
+    ``current.speed`` and ``wind.speed`` swept together are named so, ``speed`` alone when only one
+    is swept). The names are distinct for distinct keys."""
+    keys = list(dict.fromkeys(keys))
+    names = {k: short(k) for k in keys}
+    count = Counter(names.values())
+    names = {k: (k if count[n] > 1 else n) for k, n in names.items()}
+    if len(set(names.values())) < len(names):  # a short name equal to another's full key
+        names = {k: k for k in keys}
+    return names
+
+
+def headers_for(keys: Iterable[str]) -> dict[str, str]:
+    """Table header of each of ``keys``: its ``labels_for`` name and, for an initial offset, the unit
+    of the stored values (as ``col_header``)."""
+    return {k: f"{n} [{FIELDS[k].unit}]" if k.startswith("initial.") else n for k, n in labels_for(keys).items()}
+
+
+def stems_for(keys: Iterable[str]) -> dict[str, str]:
+    """Part of a file name naming each of ``keys``: its ``labels_for`` name with every character
+    other than letters, digits, '_', '-' and an inner '.' left out ('.' of a full key: '_'), so
+    ``k1``, ``y0``, ``smc.k1``; ``current_speed`` and ``wind_speed`` where both speeds are swept.
+    Distinct for distinct keys (a clash left after the clean-up gets the key's position appended)."""
+    stems: dict[str, str] = {}
+    for i, (k, n) in enumerate(labels_for(keys).items()):
+        stem = re.sub(r"[^A-Za-z0-9_.-]", "", n.replace(".", "_") if n == k and "." in k else n).strip(".") or "x"
+        stems[k] = stem if stem not in stems.values() else f"{stem}_{i}"
+    return stems
 
 
 def shown(key: str, x):

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from ._analysis import cell_table, finite, pooled_over
 from ._data import StudyData
-from ._labels import axis_label, short, shown
+from ._labels import axis_label, shown
 from ._study_figures import save
 
 
@@ -74,7 +74,7 @@ def fig_heatmaps(d: StudyData, a: str, b: str, path: Path) -> tuple[Path, str, p
     _heat(axs[3], fig, cells, a, b, "tau_r_tv", "median chattering TV(τr)/T [N m/s]", "magma",
           _lognorm(cells["tau_r_tv"]), annotate)
     n = int(cells["n"].iloc[0]) if cells["n"].nunique() == 1 else None
-    cap = (f"Over {short(a)} × {short(b)}, {pooled_over(d, a, b)}" + (f" ({n} trajectories per cell)" if n else "")
+    cap = (f"Over {d.label(a)} × {d.label(b)}, {pooled_over(d, a, b)}" + (f" ({n} trajectories per cell)" if n else "")
            + f". Success: converged ({d.success_text}, not diverged); medians over the non-diverged trajectories "
            "('–': all diverged). Chattering: total variation of the command per second. Gains in the paper's "
            "SI units.")
@@ -90,7 +90,7 @@ def fig_roa(d: StudyData, a: str, b: str, path: Path) -> tuple[Path, str, pd.Dat
     _heat(axs[0], fig, cells, a, b, "success", "converged fraction [-]", "RdYlGn", Normalize(0, 1), annotate)
     _heat(axs[1], fig, cells, a, b, "diverged", "diverged fraction [-]", "Reds", Normalize(0, 1), annotate)
     a0, b0 = d.nominal(a), d.nominal(b)
-    cap = (f"Region of attraction over the initial offsets {short(a)} and {short(b)}, {pooled_over(d, a, b)}: "
+    cap = (f"Region of attraction over the initial offsets {d.label(a)} and {d.label(b)}, {pooled_over(d, a, b)}: "
            f"fraction of trajectories per cell that converged ({d.success_text} at T = {d.duration:g} s) and "
-           f"that diverged (e > divergence bound). Base config: {short(a)} = {a0}, {short(b)} = {b0}.")
+           f"that diverged (e > divergence bound). Base config: {d.label(a)} = {a0}, {d.label(b)} = {b0}.")
     return save(fig, path, cap, d.tag), cap, cells

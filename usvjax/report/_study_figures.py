@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from ._analysis import finite, ok_rows, record_channels, records_wide
 from ._data import StudyData
-from ._labels import CHANNEL_LABELS, METRICS, axis_label, fmt, short, shown
+from ._labels import CHANNEL_LABELS, METRICS, axis_label, fmt, shown
 from ._trajectory import envelope
 
 
@@ -53,6 +53,19 @@ def status_scatter(ax, df: pd.DataFrame, x, y, s=10) -> None:
         ax.scatter(x[div], y[div], s=3 * s, c="C3", marker="x", label=f"diverged ({div.sum()})")
 
 
+def _per_variant(d: StudyData) -> str:
+    """How many trajectories each CDF is over: 'the N trajectories' of a study with one variant; with
+    several, the count of each variant's own rows (one curve per variant), and the total."""
+    n_all = len(d.traj)
+    if d.n_variants <= 1:
+        return f"the {n_all} trajectories"
+    counts = d.traj["variant"].value_counts().reindex(range(d.n_variants), fill_value=0).to_numpy()
+    if (counts == counts[0]).all():
+        return f"the {counts[0]} trajectories of each variant ({d.n_variants} variants, {n_all} trajectories in all)"
+    return (f"the trajectories of each variant ({', '.join(map(str, counts))} in variant order, "
+            f"{n_all} in all)")
+
+
 def fig_distributions(d: StudyData, path: Path) -> tuple[Path, str]:
     cols = ("e_final", "e_rms", "t_converged")
     fig = Figure(figsize=(12, 3.8))
@@ -78,15 +91,16 @@ def fig_distributions(d: StudyData, path: Path) -> tuple[Path, str]:
     axs[1].set_title("RMS error over [0, T]")
     axs[2].set_title("Convergence time (converged only)")
     nd = int(d.traj["diverged"].sum())
-    cap = (f"Empirical CDFs over the {len(d.traj)} trajectories" + (" per variant" if d.n_variants > 1 else "")
-           + f"; {nd} diverged trajectories are left out; t_c (last exit from the bands {d.success_text}) exists only "
-           f"for the {int(d.traj['converged'].sum())} converged ones.")
+    cap = (f"Empirical CDFs over {_per_variant(d)}; {nd} diverged trajectories"
+           + (" (all variants)" if d.n_variants > 1 else "") + f" are left out; t_c (last exit from the bands "
+           f"{d.success_text}) exists only for the {int(d.traj['converged'].sum())} converged ones.")
     return save(fig, path, cap, d.tag), cap
 
 
-def fig_envelopes(d: StudyData, path: Path) -> tuple[Path, str, dict]:
+def fig_envelopes(d: StudyData, path: Path) -> tuple[Path, str, dict[tuple[int, str], tuple[np.ndarray, np.ndarray]]]:
     """Envelopes of every recorded channel, per variant; also returns ``{(variant, channel): (t, series)}``."""
     rec = d.records
+    assert rec is not None  # called only for a study with records (report._document checks)
     chans = record_channels(rec)
     fig = Figure(figsize=(10, 2.6 * len(chans) + 0.6))
     axs = fig.subplots(len(chans), 1, sharex=True, squeeze=False)[:, 0]
@@ -123,6 +137,7 @@ def fig_envelopes(d: StudyData, path: Path) -> tuple[Path, str, dict]:
 
 
 def fig_envelopes_by_axis(d: StudyData, path: Path, axes: list[str]) -> tuple[Path, str]:
+    assert d.records is not None  # called only for a study with records (report._document checks)
     rec = d.records.merge(d.traj[["trajectory", *axes]], on="trajectory", how="left")
     fig = Figure(figsize=(10, 2.8 * len(axes) + 0.6))
     axs = fig.subplots(len(axes), 1, sharex=True, squeeze=False)
@@ -133,7 +148,7 @@ def fig_envelopes_by_axis(d: StudyData, path: Path, axes: list[str]) -> tuple[Pa
             t, arr = records_wide(rec[rec[key] == val], "e")
             lo, mid, hi = np.nanpercentile(arr, [25, 50, 75], axis=0)
             ax.fill_between(t, lo, hi, color=f"C{j}", alpha=0.15, lw=0)
-            ax.plot(t, mid, color=f"C{j}", lw=1.3, label=f"{short(key)} = {shown(key, val):g} (n={arr.shape[0]})")
+            ax.plot(t, mid, color=f"C{j}", lw=1.3, label=f"{d.label(key)} = {shown(key, val):g} (n={arr.shape[0]})")
             log = log or use_log(np.concatenate([lo, hi]))
         ax.axhline(d.band, color="k", ls=":", lw=1)
         ax.set_ylabel("e [m]")
@@ -157,7 +172,7 @@ def fig_roa_scatter(d: StudyData, a: str, b: str, path: Path) -> tuple[Path, str
     ax.set_ylabel(axis_label(b))
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    cap = f"Outcome of every trajectory over the initial offsets {short(a)}, {short(b)} (sampled, not gridded)."
+    cap = f"Outcome of every trajectory over the initial offsets {d.label(a)}, {d.label(b)} (sampled, not gridded)."
     return save(fig, path, cap, d.tag), cap
 
 
@@ -179,7 +194,7 @@ def fig_scatter(d: StudyData, sens: pd.DataFrame, metric: str, path: Path) -> tu
         r = sens[(sens["input"] == key) & (sens["metric"] == metric)].iloc[0]
         rf = sens[(sens["input"] == key) & (sens["metric"] == "failed")].iloc[0]
         ptxt = "p < 1e-300" if r.p == 0 else f"p = {fmt(r.p, 2)}"
-        ax.set_title(f"{short(key)}: ρ = {fmt(r.rho, 2)} ({ptxt}); failure ρ = {fmt(rf.rho, 2)}", fontsize=9)
+        ax.set_title(f"{d.label(key)}: ρ = {fmt(r.rho, 2)} ({ptxt}); failure ρ = {fmt(rf.rho, 2)}", fontsize=9)
         ax.set_xlabel(axis_label(key))
         ax.set_ylabel(METRICS[metric][0])
         if metric.startswith("e_"):
@@ -212,7 +227,7 @@ def fig_failure_pair(d: StudyData, fb: dict, path: Path) -> tuple[Path, str, tup
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     ax.set_title("Where trajectories fail: the two inputs that confine the failures most", fontsize=10)
-    cap = (f"Every trajectory over {short(a)} and {short(b)} (the inputs whose range among the {fb['n_bad']} failures "
-           f"is narrowest relative to the swept range), coloured by outcome; dashed: that range. The box holds "
-           f"{fb['n_inside2']} trajectories, {fb['n_bad_inside2']} of which fail. The other inputs vary too.")
+    cap = (f"Every trajectory over {d.label(a)} and {d.label(b)} (the inputs whose range among the {fb['n_bad']} "
+           "failures is narrowest relative to the swept range), coloured by outcome; dashed: that range. The box "
+           f"holds {fb['n_inside2']} trajectories, {fb['n_bad_inside2']} of which fail. The other inputs vary too.")
     return save(fig, path, cap, d.tag), cap, (a, b)

@@ -75,7 +75,7 @@ def tolerated(table: pd.DataFrame) -> pd.DataFrame:
         k = int(np.argmin(full)) if not full.all() else len(full)  # index of the first failing value
         rows.append(
             {
-                "variant": int(v),
+                "variant": int(v),  # type: ignore[call-overload]  # a groupby key: the variant number
                 "group": grp,
                 "limit": vals[k - 1] if k > 0 else np.nan,
                 "first_fail": vals[k] if k < len(full) else np.nan,
@@ -87,10 +87,17 @@ def tolerated(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def fig_success_axis(
-    table: pd.DataFrame, axis: str, variants: Sequence[dict], path: Path, tag: str, success_text: str
+    table: pd.DataFrame,
+    axis: str,
+    variants: Sequence[dict],
+    path: Path,
+    tag: str,
+    success_text: str,
+    name: str | None = None,
 ) -> tuple[Path, str]:
-    """Success rate with its Wilson interval against ``axis``: one panel per value of the first
-    variant key when there are two or more (lines: the other keys), else one panel."""
+    """Success rate with its Wilson interval against ``axis`` (``name``: its name in the caption,
+    default its short name): one panel per value of the first variant key when there are two or
+    more (lines: the other keys), else one panel."""
     keys = list(variants[0]) if variants else []
     if len(keys) >= 2:  # panels: the variant key with the fewest values; lines: the others
         first = min(keys, key=lambda k: len({str(v[k]) for v in variants}))
@@ -146,7 +153,7 @@ def fig_success_axis(
         ax.set_ylabel("success rate (converged) [-]")
     n = int(table["n"].iloc[0]) if table["n"].nunique() == 1 else None
     cap = (
-        f"Success rate ({success_text}, not diverged) against {short(axis)}, pooled over the other swept "
+        f"Success rate ({success_text}, not diverged) against {name or short(axis)}, pooled over the other swept "
         "inputs and the seeds"
         + (f" ({n} trajectories per point)" if n else "")
         + ", with Wilson 95 % intervals; one line per variant (drawn slightly apart so that the intervals "
@@ -173,7 +180,7 @@ def write_sections(doc) -> None:
     for axis in success_axes(d.axes, d.traj):
         variants = d.manifest.variants
         table = success_by_axis(d.traj, axis, variants)
-        name = short(axis)
+        name, stem = d.label(axis), d.stem(axis)  # unique among the swept axes: current.speed, wind.speed
         doc.section(f"Success rate against {name}")
         others = [k for k in d.axes if k != axis]
         doc.text(
@@ -185,7 +192,8 @@ def write_sections(doc) -> None:
                 else ", pooled over the seeds."
             )
         )
-        doc.figure(*fig_success_axis(table, axis, variants, doc.out / f"success_vs_{name}.png", d.tag, d.success_text))
+        png = doc.out / f"success_vs_{stem}.png"
+        doc.figure(*fig_success_axis(table, axis, variants, png, d.tag, d.success_text, name))
         tol = tolerated(table)
         group = " / ".join(d.variant_keys) or "group"  # the order of the values in each label
         doc.table(
@@ -205,9 +213,9 @@ def write_sections(doc) -> None:
                 ]
                 for _, r in table.iterrows()
             ],
-            f"Success rate per value of {name} (all rows: `success_vs_{name}.csv`).",
+            f"Success rate per value of {name} (all rows: `success_vs_{stem}.csv`).",
         )
-        doc.csv(table, f"success_vs_{name}.csv")
+        doc.csv(table, f"success_vs_{stem}.csv")
         doc.findings.append(
             f"Success against {name}"
             + (f" ({group})" if d.variant_keys else "")

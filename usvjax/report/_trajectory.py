@@ -36,12 +36,15 @@ def _finish(
     return path
 
 
-def trajectory_figures(rec: dict, out_dir: str | Path, tag: str = "", diverged: float | None = None) -> list[Path]:
+def trajectory_figures(rec: dict, out_dir: str | Path, tag: str = "", diverged: float | None = None,
+                       limits: dict | None = None) -> list[Path]:
     """Write path.png, errors.png, velocities.png, controls.png and, where the channels were
     recorded (the paper's controller), surfaces.png and adaptive.png.
 
     ``rec`` maps channel names to 1-D arrays of one trajectory (NaN after a divergence);
-    ``diverged``: its divergence time [s] (``t_diverged``), noted on every figure, or None.
+    ``diverged``: its divergence time [s] (``t_diverged``), noted on every figure, or None;
+    ``limits``: ``{"tau_u": (low, high), "tau_r": (low, high)}`` actuator limits drawn on
+    controls.png (``usvjax.study.actuator_limits``; infinite bounds are not drawn).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -87,6 +90,11 @@ def trajectory_figures(rec: dict, out_dir: str | Path, tag: str = "", diverged: 
     axs[1].plot(t, rec["tau_r"], "C3")
     axs[1].set_ylabel(r"$\tau_r$ [N m]")
     axs[1].set_xlabel("t [s]")
+    for a, ch in zip(axs, ("tau_u", "tau_r")):  # the actuator limits: the plant receives the command clipped
+        for i, bound in enumerate(b for b in (limits or {}).get(ch, ()) if np.isfinite(b)):
+            a.axhline(bound, color="k", ls=":", lw=1, label="actuator limit" if i == 0 else None)
+        if (limits or {}).get(ch) and np.isfinite((limits or {})[ch]).any():
+            a.legend(loc="upper right", fontsize="small")
     paths.append(_finish(fig, out / "controls.png", "Commanded surge force and yaw moment.", tag, d))
 
     if not {"s1", "s2"} <= set(rec):  # the paper's surfaces and estimates, where recorded

@@ -99,14 +99,18 @@ def vector_field(structure: Structure, params: Params, t, t_piece, y: OdeState, 
     def bar(tree):
         return fusion_barrier(tree, t)
 
-    out = ctrl.evaluate(params.gains, params.nominal, ref, t, t_piece, y.plant, y.ctrl, r_dot_prev, barrier=bar)
+    out = ctl.call_controller(ctrl, "evaluate", params.gains, params.nominal, ref, t, t_piece, y.plant, y.ctrl,
+                              r_dot_prev, barrier=bar)
+    ctl.check_outputs(ctrl, out, y.plant.x)  # a user's controller: one line naming a misshapen output
     out = bar(out)
     # actuators switch (fault window) at the step that contains t_piece, like the reference
     tu, tr = apply_actuators(params.actuator, out.tau_u, out.tau_r, t_piece)
     pdot = plant_derivative(structure, params, y.plant, tu, tr, tau_w, env, getattr(out, "cos_psi", None),
                             getattr(out, "sin_psi", None))
     truth = ctl.Truth(tau_w, pdot) if ctrl.uses_truth else None
-    cdot = ctrl.rates(params.gains, params.nominal, ref, t, t_piece, y.plant, y.ctrl, r_dot_prev, out, truth)
+    cdot = ctl.call_controller(ctrl, "rates", params.gains, params.nominal, ref, t, t_piece, y.plant, y.ctrl,
+                               r_dot_prev, out, truth)
+    ctl.check_state(ctrl, "rates", cdot, y.ctrl)
     return bar(OdeState(pdot, cdot)), (out, (tu, tr))
 
 
@@ -133,7 +137,9 @@ def init(structure: Structure, params: Params) -> SimState:
         r=jnp.asarray(o.r, dtype),
     )
     plant = PlantState(*(jnp.asarray(a, dtype) for a in plant))
-    cs = structure.controller.init(params.gains, params.nominal, structure.reference, t0, tp, plant)
+    cs = ctl.call_controller(structure.controller, "init", params.gains, params.nominal, structure.reference, t0,
+                             tp, plant)
+    ctl.check_state(structure.controller, "init", cs, plant.x)
     dist = disturbance.init(structure.disturbance, params.disturbance, params.key, dtype)
     env = structure.environment.init(params.env, params.key, dtype) if structure.environment.active else ()
     zero = jnp.zeros((), dtype)

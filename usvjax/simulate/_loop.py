@@ -186,7 +186,7 @@ def simulate(structure: Structure, params: Params, observer: Observer, record: R
     k0 = jnp.zeros((), jnp.int32)
     if record is None:
         k, state, acc = run_steps((k0, state, acc), n)
-        recs = None
+        recs: Any = None  # else the scan's {channel: (n_blocks, B)} samples
     else:
         every = max(1, min(record.every, n))
         n_blocks, rem = divmod(n, every)

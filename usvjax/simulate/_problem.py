@@ -35,7 +35,7 @@ class Structure:
     """
 
     controller: Any = PaperController()
-    reference: Reference = PaperReference()
+    reference: Reference = PaperReference()  # type: ignore[assignment]  # a frozen dataclass: read-only breakpoints
     disturbance: DisturbanceSpec = DisturbanceSpec()
     vessel: Any = PaperVessel()
     environment: Any = Environment()

@@ -21,7 +21,7 @@ def recorded(study: Study, chunk: Chunk) -> np.ndarray:
 
 def n_samples(study: Study) -> int:
     """Samples per recorded trajectory: every ``record.every`` steps plus the final time."""
-    return record_samples(study.n_steps, study.record.every)
+    return record_samples(study.n_steps, study.record.every)  # type: ignore[union-attr]  # asked of recording studies
 
 
 def compute_chunk(study: Study, chunk: Chunk) -> tuple[pd.DataFrame, pd.DataFrame | None]:
@@ -38,6 +38,7 @@ def compute_chunk(study: Study, chunk: Chunk) -> tuple[pd.DataFrame, pd.DataFram
         df[c] = stats[c][:n]
     rec_df = None
     if rec_idx.size:
+        assert study.record is not None and recs is not None  # rec_idx is empty unless study.record is set
         m = rec_idx.size
         n_t = recs["t"].shape[1]
         ids = study.inputs(np.repeat(rec_idx, n_t))

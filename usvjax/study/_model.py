@@ -98,7 +98,7 @@ def record_samples(n_steps: int, every: int) -> int:
 def chunk_plan(n_variants: int, per_variant: int, chunk: int) -> list[Chunk]:
     """The parts of a study: ``chunk`` consecutive global indices of one variant each (the last
     one of a variant shorter), numbered in order. Readers rebuild it from the manifest's counts."""
-    out = []
+    out: list[Chunk] = []
     for v in range(n_variants):
         lo, hi = v * per_variant, (v + 1) * per_variant
         for s in range(lo, hi, chunk):

@@ -5,7 +5,8 @@ Every table written here carries, in its schema metadata (key ``usvjax``), the p
 by the caller plus ``rows`` and ``checksums``: per column, the SHA-256 of its logical content
 (type, nulls and values, serialised canonically; see ``column_checksum``), computed from the
 table before it is written. ``read_table_checked`` re-computes them from what it read, so a
-truncated, damaged or edited file is a ``DamagedFile`` naming the file, never silent.
+truncated, damaged or edited file is a ``DamagedFile`` naming the file, never silent. A write
+that fails (``OSError``: a full disk, a folder removed) is an ``OutputError`` naming the file.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ._errors import DamagedFile
+from ._errors import DamagedFile, OutputError, writing
 
 META_KEY = b"usvjax"
 CHECKSUMS = "checksums"
@@ -65,11 +66,28 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def write_table_atomic(table: pa.Table, path: str | Path, meta: dict | None = None) -> None:
+def _reason(exc: OSError) -> str:
+    """The operating system's words for a failed write (pyarrow's errors carry them in the text)."""
+    if exc.strerror:
+        return exc.strerror
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    code = getattr(exc, "errno", None)
+    if isinstance(code, int) and code > 0 and os.strerror(code) not in text:
+        text = f"{os.strerror(code)} ({text})"
+    return text[:200]
+
+
+def write_table_atomic(table: pa.Table, path: str | Path, meta: dict | None = None, create: bool = True) -> None:
     """Write ``table`` to ``path`` so that ``path`` either does not exist or is complete, with
-    ``meta`` plus the table's row count and column checksums in its schema metadata."""
+    ``meta`` plus the table's row count and column checksums in its schema metadata.
+
+    ``create``: make the parent folders (False: a missing folder, e.g. a study folder removed
+    during a run, is an error). Any ``OSError`` (a full disk, a missing folder) is an
+    ``OutputError`` naming ``path``; no temporary file is left behind."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if create:
+        with writing(path.parent):
+            path.parent.mkdir(parents=True, exist_ok=True)
     md = dict(table.schema.metadata or {})
     md[META_KEY] = json.dumps(
         {**(meta or {}), ROWS: table.num_rows, CHECKSUMS: checksums(table)}, sort_keys=True, default=str
@@ -82,13 +100,22 @@ def write_table_atomic(table: pa.Table, path: str | Path, meta: dict | None = No
             os.fsync(fh.fileno())
         os.replace(tmp, path)
         _fsync_dir(path.parent)
-    except BaseException:  # an interrupted write leaves no temporary file behind
-        tmp.unlink(missing_ok=True)
+    except BaseException as exc:  # an interrupted or failed write leaves no temporary file behind
+        _discard(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError(path, _reason(exc)) from exc
         raise
 
 
-def write_frame_atomic(df: pd.DataFrame, path: str | Path, meta: dict | None = None) -> None:
-    write_table_atomic(pa.Table.from_pandas(df, preserve_index=False), path, meta)
+def _discard(tmp: Path) -> None:
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:  # its folder is gone (removed underneath): nothing is left to remove
+        pass
+
+
+def write_frame_atomic(df: pd.DataFrame, path: str | Path, meta: dict | None = None, create: bool = True) -> None:
+    write_table_atomic(pa.Table.from_pandas(df, preserve_index=False), path, meta, create)
 
 
 def read_meta(path: str | Path) -> dict:
@@ -147,9 +174,11 @@ def read_frame_checked(path: str | Path, columns: list[str] | None = None) -> pd
 
 
 def write_json_atomic(obj, path: str | Path) -> None:
-    """Write ``obj`` as JSON to ``path`` atomically (temporary name, fsync, rename)."""
+    """Write ``obj`` as JSON to ``path`` atomically (temporary name, fsync, rename); an ``OSError``
+    is an ``OutputError`` naming ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    with writing(path.parent):
+        path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "w") as fh:
@@ -159,8 +188,10 @@ def write_json_atomic(obj, path: str | Path) -> None:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
         _fsync_dir(path.parent)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+    except BaseException as exc:
+        _discard(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError(path, _reason(exc)) from exc
         raise
 
 

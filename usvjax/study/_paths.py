@@ -2,15 +2,28 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
 
+from ..config import name_from_path
 from ._errors import StudyError
 
 DEFAULT_OUT = Path("out")
 """Where output goes without --out: studies in ``out/<study>``, ``simulate`` in ``out/simulate/<name>``,
 ``check-lyapunov`` in ``out/check-lyapunov/<name>`` (never in a study's folder)."""
+
+
+def config_folder_name(path: str | Path) -> str:
+    """The folder name of a config file's output: its stem where that is a plain folder name
+    (``paper.toml`` -> ``paper``); else that stem made plain (``name_from_path``) and 8 hex digits
+    of the SHA-256 of the stem, so that distinct names get distinct folders (``my run.toml`` ->
+    ``my_run-<hash>``, never the ``my_run`` of ``my_run.toml``)."""
+    stem, slug = Path(path).stem, name_from_path(path)
+    if slug == stem:
+        return slug
+    return f"{slug}-{hashlib.sha256(stem.encode('utf-8', 'surrogateescape')).hexdigest()[:8]}"
 
 
 def simulate_out(name: str) -> Path:

@@ -81,7 +81,7 @@ def study_row(root, k: int) -> pd.DataFrame:
     root = Path(root)
     with reading(root):
         man = read_manifest(root)
-        (ch,) = [c for c in plan(man) if c.start <= k < c.stop] or [None]
+        (ch,) = [c for c in plan(man) if c.start <= k < c.stop] or [None]  # type: ignore[list-item]  # None: k outside
         if ch is None:
             raise ConfigError("--trajectory", f"must be in 0..{man['n_trajectories'] - 1}, got {k}")
         path = root / TRAJECTORIES / part_name(ch.part)
@@ -132,5 +132,6 @@ def rerun_trajectory(study: Study, root, k: int, record_every: int | None = None
         raise ConfigError("--trajectory", f"{root} holds {len(rows)} rows for trajectory {k}")
     stats = {c: v[0] for c, v in stats.items()}
     values = {key: (x[0] if isinstance(x, np.ndarray) else x) for key, x in values.items()}
+    assert recs is not None  # run() records when given a RecordSpec
     return Rerun(k, inputs, stats, {c: v[0] for c, v in recs.items()}, values, compare_row(rows.iloc[0], stats),
                  rows.iloc[0])

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..config import ConfigError, now, provenance, xla_fusion
 from ._compute import compute_chunk, n_samples, recorded
-from ._errors import DamagedFile
+from ._errors import DamagedFile, OutputError, writing
 from ._layout import (
     MANIFEST,
     RECORDS,
@@ -36,9 +36,10 @@ from ._layout import (
 from ._lock import StudyLock
 from ._memory import check_memory
 from ._model import Chunk, Study
+from ._outdir import REPORT, clear_report
 from ._parquet import read_table_checked, remove_temporaries, write_frame_atomic, write_json_atomic
 from ._paths import check_output_dir
-from ._summary import ERROR_COLUMNS, MEDIAN_COLUMNS, summarize
+from ._summary import SUMMARY_COLUMNS, summarize
 
 
 @dataclasses.dataclass
@@ -119,8 +120,9 @@ def check_directory(root: Path, study: Study, old: dict | None = None) -> None:
     diff = "; ".join(_differences(oc, nc))
     raise ConfigError(
         "",
-        f"{root} holds a study made from a different config (hash {old.get('config_hash')}, this one "
-        f"{study.config_hash}: {diff}); use --fresh to replace it or --out to write elsewhere",
+        f"{root} holds study '{old.get('study', root.name)}' of a different config (hash {old.get('config_hash')}, "
+        f"this one {study.config_hash}: {diff}); it is kept: write this one elsewhere with --out (e.g. --out "
+        f"{root.parent / study.config_hash}) or give it another study.name",
     )
 
 
@@ -214,6 +216,7 @@ def _run_locked(study: Study, root: Path, fresh: bool, progress, say, executor) 
             shutil.rmtree(root / sub, ignore_errors=True)
         for f in (SUMMARY, MANIFEST):
             (root / f).unlink(missing_ok=True)
+        clear_report(root / REPORT)  # the previous study's report (only the files ``usvjax report`` wrote)
     old, intact = (None, False) if fresh else _existing_meta(root, say)
     if not fresh:
         check_directory(root, study, old)
@@ -233,11 +236,11 @@ def _run_locked(study: Study, root: Path, fresh: bool, progress, say, executor) 
             if why not in ("missing", "records missing"):
                 say(f"part {part_name(ch.part)} is {why}: computing it again")
             todo.append(ch)
-    if not todo and intact and old.get("status") == "complete":
+    if not todo and intact and old.get("status") == "complete":  # type: ignore[union-attr]  # intact: a manifest
         if progress is not None:
             progress.start(study.n_trajectories, study.n_trajectories, len(chunks), len(chunks))
             progress.close()
-        return _rerun_complete(study, root, old, started, t0, say)
+        return _rerun_complete(study, root, old, started, t0, say)  # type: ignore[arg-type]  # intact: old is the manifest
 
     extra = {} if executor is None else {"executor": getattr(executor, "describe", lambda: repr(executor))()}
     if old is not None and not intact:
@@ -245,22 +248,31 @@ def _run_locked(study: Study, root: Path, fresh: bool, progress, say, executor) 
     base = _meta(study, started, first_started=first_started, **extra)
     meta = dict(base, finished=None, status="running")
     write_json_atomic(meta, root / MANIFEST)
-    (root / TRAJECTORIES).mkdir(parents=True, exist_ok=True)
+    folders = [TRAJECTORIES] + ([RECORDS] if any(recorded(study, ch).size for ch in todo) else [])
+    for sub in folders:
+        with writing(root / sub):
+            (root / sub).mkdir(parents=True, exist_ok=True)
     if progress is not None:
         progress.start(study.n_trajectories, done_traj, len(chunks), len(chunks) - len(todo))
     results = (LocalExecutor() if executor is None else executor).run(study, todo)
+    kept = len(chunks) - len(todo)
     try:
         for ch, df, rec_df in results:
             pmeta = dict(base, part=ch.part, trajectories=[ch.start, ch.stop], written=now())
-            if rec_df is not None:
-                write_frame_atomic(rec_df, root / RECORDS / part_name(ch.part), pmeta)
-            write_frame_atomic(df, root / TRAJECTORIES / part_name(ch.part), pmeta)
+            # create=False: a study folder removed during the run is an error, not silently made again
+            for sub, frame in ((RECORDS, rec_df), (TRAJECTORIES, df)):
+                if frame is not None:
+                    with writing(root / sub / part_name(ch.part)):
+                        write_frame_atomic(frame, root / sub / part_name(ch.part), pmeta, create=False)
+            kept += 1
             if progress is not None:
                 progress.advance(ch.size)
     except KeyboardInterrupt as exc:  # Ctrl-C, and SIGTERM (usvjax.errors.Terminated)
         write_json_atomic(dict(meta, status="interrupted", finished=now(),
                                interrupted_by=getattr(exc, "signal_name", "SIGINT")), root / MANIFEST)
         raise
+    except OutputError as exc:  # a part could not be written: the parts before it are kept
+        raise _failed(meta, root, exc, kept, len(chunks)) from exc
     finally:
         if hasattr(results, "close"):
             results.close()  # an executor cancels what it has not delivered
@@ -270,15 +282,32 @@ def _run_locked(study: Study, root: Path, fresh: bool, progress, say, executor) 
     summary = _summary(study, root)
     final = dict(meta, status="complete", finished=now(), seconds=round(time.monotonic() - t0, 3),
                  parts_computed=len(todo), parts_skipped=len(chunks) - len(todo))
-    write_frame_atomic(summary, root / SUMMARY, final)
-    write_json_atomic(final, root / MANIFEST)
+    try:
+        with writing(root / SUMMARY):
+            write_frame_atomic(summary, root / SUMMARY, final)
+        with writing(root / MANIFEST):
+            write_json_atomic(final, root / MANIFEST)
+    except OutputError as exc:
+        raise _failed(meta, root, exc, len(chunks), len(chunks)) from exc
     return RunResult(root, len(chunks), len(todo), len(chunks) - len(todo), time.monotonic() - t0, summary)
+
+
+def _failed(meta: dict, root: Path, exc: OutputError, kept: int, n_parts: int) -> OutputError:
+    """A part could not be written: the manifest says ``failed`` (where it still can be written)
+    and the error says what is kept and how to go on."""
+    try:
+        if root.is_dir():  # a study folder removed underneath is not made again for its manifest
+            write_json_atomic(dict(meta, status="failed", finished=now(), error=str(exc)), root / MANIFEST)
+    except OutputError:
+        pass  # the manifest still says "running"; a later run checks every part either way
+    return OutputError(exc.path, f"{exc.reason}; {kept} of {n_parts} parts are kept in {root}: "
+                                 "run the same command again to resume once the cause is fixed")
 
 
 def _summary(study: Study, root: Path) -> pd.DataFrame:
     """The summary from the parts the plan names (each verified again)."""
     cols = ["trajectory", "variant", "point", *study.input_columns(), "diverged", "converged",
-            "stability_condition", *ERROR_COLUMNS, *MEDIAN_COLUMNS]
+            "stability_condition", *SUMMARY_COLUMNS]
     df = read_trajectories(root, columns=list(dict.fromkeys(cols)))
     if len(df) != study.n_trajectories or not np.array_equal(df["trajectory"].to_numpy(), np.arange(len(df))):
         raise DamagedFile(f"{root}: trajectory parts do not cover 0..{study.n_trajectories - 1} exactly once")
