@@ -21,29 +21,10 @@ from pathlib import Path
 import matplotlib.figure
 import pandas as pd
 import pytest
+from test_faults import TINY  # noqa: E402  the same tiny study (8 trajectories, 4 parts; parts 0 and 1 hold records)
 
 from usvjax.cli import main as cli_main
 from usvjax.study import _runner, read_summary, read_trajectories
-
-TINY = """
-[study]
-name = "tiny"
-chunk_size = 2
-[simulation]
-duration = 2.0
-seed = 3
-divergence_bound = 50.0
-[metrics]
-settle_time = 1.0
-[record]
-channels = ["e", "psi_e"]
-every = 20
-trajectories = 4
-[sweep]
-seeds = 2
-[sweep.axes]
-"controller.k1" = [0.05, 0.09, 0.2, 0.5]
-"""  # 8 trajectories, 4 parts; parts 0 and 1 also hold records
 
 ENOSPC = os.strerror(errno.ENOSPC)
 
