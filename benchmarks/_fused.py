@@ -4,9 +4,9 @@
 translated into one Numba kernel with the time loop inside, blocks of ``LANES`` trajectories over
 the cores. Its noise is the engine's own Threefry draw, bit for bit (``tests/test_fused.py``).
 
-``USVJAX_FUSED_LANES`` (default ``usvjax.fused.DEFAULT_LANES``) and ``USVJAX_FUSED_FAST_TRIG=1``
-(the polynomial sin/cos/atan2 instead of libm) choose the kernel; "compile s" is the trace,
-translation and Numba compile (or its on-disk cache load) of the first call.
+``USVJAX_FUSED_LANES`` (default ``usvjax.fused.DEFAULT_LANES``) and ``USVJAX_FUSED_FAST_TRIG=0``
+(libm's sin/cos/atan2 instead of the default polynomials) choose the kernel; "compile s" is the
+trace, translation and Numba compile (or its on-disk cache load) of the first call.
 """
 
 from __future__ import annotations

@@ -114,6 +114,14 @@ def test_unsupported_primitive_is_named():
         _translate.Emitter().closed(jx, [_translate.Val(["x"], (), np.dtype(np.float64), False)])
 
 
+def test_typed_key_is_unsupported_not_an_error():
+    """A typed PRNG key (dtype key<fry>, not a NumPy dtype) inside the program is reported as
+    ``Unsupported`` (so the run falls back to XLA), not raised as a TypeError."""
+    jx = jax.make_jaxpr(lambda x: jax.random.uniform(jax.random.key(0), ()) + x)(jnp.float64(0.5))
+    with pytest.raises(_translate.Unsupported, match="dtype key"):
+        _translate.Emitter().closed(jx, [_translate.Val(["x"], (), np.dtype(np.float64), False)])
+
+
 def test_fallback_runs_xla_after_one_line(monkeypatch, capsys, rows8, stats8):
     """A batch run whose program holds an untranslatable primitive (atan2's rule removed here)
     runs on XLA, after one line naming the primitive: the XLA engine's numbers exactly."""
@@ -148,3 +156,63 @@ def test_fast_trig_polynomials_within_one_ulp():
             got = _trig.atan2(np.float64(u), np.float64(w))
         want = np.arctan2(u, w)
         assert got == want and np.signbit(got) == np.signbit(want), (u, w, got, want)
+
+
+def test_user_controller_runs_fused_unchanged(tmp_path, monkeypatch, capsys):
+    """The docs' user controller (docs/extending/controller.md, the block exactly as printed)
+    chosen by ``controller.kind`` runs on the fused engine with no code of its own: no fallback
+    line, and its statistics agree with the XLA engine's."""
+    import sys
+
+    from _docs import user_controller_code
+
+    (tmp_path / "fused_user_controller.py").write_text(user_controller_code())
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv("USVJAX_FUSED_QUIET", raising=False)
+    over = ['controller.kind="fused_user_controller:SpeedHeading"', "simulation.duration=30.0"]
+    try:
+        v = cfg.load(cfg.example_path("paper"), over).values
+        xla = cfg.build_structure(v)
+        params = cfg.build_params(v, usvjax.trajectory_keys(v["simulation.seed"], np.arange(4)))
+        ref, _ = usvjax.batch.run(xla, params, Statistics())
+        capsys.readouterr()
+        got, _ = usvjax.batch.run(dataclasses.replace(xla, engine="fused"), params, Statistics())
+        assert capsys.readouterr().err == ""  # ran on the fused engine
+    finally:
+        sys.modules.pop("fused_user_controller", None)
+    diff = _rel_diff(ref, got)
+    worst = max(diff, key=diff.get)
+    assert diff[worst] <= REL, (worst, diff[worst])
+    assert np.isfinite(got["e_rms"]).all() and got["e_rms"].min() > 0
+
+
+def test_shared_params_read_once_same_numbers(fused8, rows8):
+    """Leaves equal in every row of a batch (``usvjax.simulate.shared_leaves``) are read once per
+    block and what depends on them alone is computed once per step: row 0 alone (three copies of
+    it, every leaf but the key shared) gives the numbers it gives among the eight varied rows,
+    bit for bit."""
+    from usvjax.simulate import shared_leaves
+
+    copies = batch([rows8[0]] * 3)
+    flags = shared_leaves(copies)
+    leaves = jax.tree.leaves(copies)
+    assert flags is not None and sum(flags) == len(leaves) - 1  # all but the key
+    assert shared_leaves(batch(rows8)) != flags  # the varied batch reads some leaves per lane
+    got = fused.run_fused(UNI60, copies, Statistics(), fused.Options(lanes=4))
+    for c in fused8:
+        np.testing.assert_array_equal(got[c][0], np.asarray(fused8[c])[0], err_msg=c)
+
+
+def test_shared_leaves_compares_bytes():
+    """A leaf is shared only if every row has its first row's bytes: -0.0 is not 0.0; the key
+    and a batch of one are never shared."""
+    from usvjax.simulate import Params, shared_leaves
+
+    keys = np.asarray(usvjax.trajectory_keys(0, np.arange(2)))
+    p = batch([Params(key=keys[0]), Params(key=keys[1])])
+    names = [jax.tree_util.keystr(k) for k, _ in jax.tree_util.tree_flatten_with_path(p)[0]]
+    flags = shared_leaves(p)
+    assert flags is not None and not flags[names.index(".key")] and flags[names.index(".divergence_bound")]
+    signed = p._replace(divergence_bound=np.array([0.0, -0.0]))
+    assert not shared_leaves(signed)[names.index(".divergence_bound")]
+    assert shared_leaves(batch([Params(key=keys[0])])) is None

@@ -30,7 +30,11 @@ SMOKE: dict[str, tuple[list[str], str, str | None]] = {
 # one-off measurement scripts: not smoke-run (the reason), each with a "One-off measurement" header
 ONE_OFF = {
     "fusion_accuracy.py": "runs three full `usvjax sweep`s per config in fresh processes (minutes even for a tiny "
-    "config); it measured the multi-output engine against the previous one on 2026-12-16, once"
+    "config); it measured the multi-output engine against the previous one on 2026-12-16, once",
+    "fused_agreement.py": "compiles a fused kernel per config and variant (~35-140 s each); it measured the "
+    "fused engine against XLA over the named studies on 2026-12-24, once",
+    "fused_ablations.py": "a Numba compile of ~35 s per ablation, and its results are wrong by design; it "
+    "measured where the fused kernel's time goes on 2026-12-24, once",
 }
 
 

@@ -8,7 +8,14 @@ import platform
 import pytest
 
 from usvjax import runtime
-from usvjax.runtime import MULTI_OUTPUT_FUSION, NO_FMA, RuntimeSetupError, fusion_mode, with_multi_output_fusion
+from usvjax.runtime import (
+    MULTI_OUTPUT_FUSION,
+    NO_FMA,
+    SMALL_WHILE,
+    RuntimeSetupError,
+    fusion_mode,
+    with_multi_output_fusion,
+)
 
 X86 = platform.machine().lower() in ("x86_64", "amd64")
 
@@ -23,11 +30,20 @@ def test_mode_default_and_values():
 def test_flags_added_once_and_merged_into_existing_extra_options():
     f = with_multi_output_fusion("--xla_force_host_platform_device_count=2")
     assert f.split()[0] == "--xla_force_host_platform_device_count=2"
-    assert f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION}" in f.split()
+    assert f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION},{SMALL_WHILE}" in f.split()
     assert (NO_FMA in f.split()) == X86
     assert with_multi_output_fusion(f) == f  # idempotent
     merged = with_multi_output_fusion("--xla_backend_extra_options=foo=1 --xla_cpu_max_isa=AVX2")
-    assert merged.split() == [f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION},foo=1", "--xla_cpu_max_isa=AVX2"]
+    assert merged.split() == [
+        f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION},{SMALL_WHILE},foo=1",
+        "--xla_cpu_max_isa=AVX2",
+    ]
+    # a threshold the user gives is kept
+    mine = with_multi_output_fusion("--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=4096")
+    assert (
+        mine.split()[0]
+        == f"--xla_backend_extra_options={MULTI_OUTPUT_FUSION},xla_cpu_small_while_loop_byte_threshold=4096"
+    )
 
 
 def test_this_process_runs_the_default_engine():

@@ -136,6 +136,35 @@ def test_wind_force_closed_form_at_zero_gust():
     assert [abs(float(a)) for a in wind.forces(p, 3.0, 3.0, 0.0, 1.0, 0.0)] == [0.0, 0.0, 0.0]
 
 
+@pytest.mark.parametrize("vessel_type", [5.0, 11.0, 14.0])
+def test_relative_coefficients_equal_the_angle_law(vessel_type):
+    """The engine's coefficients from (u_rw, v_rw) (cos and sin of gamma as ratios, one atan2
+    for |gamma|) equal Blendermann's law written in gamma = -atan2(v_rw, u_rw) to 1e-14
+    (absolute, on coefficients of order 1) over every quadrant, the axes (bow/stern switch at
+    u_rw = 0 as there) and no relative wind (gamma = 0)."""
+    p = WindParams(frontal_area=2.0, lateral_area=6.0, length=5.0, lateral_centroid=0.4, vessel_type=vessel_type)
+    ang = np.linspace(-np.pi, np.pi, 721)
+    urw = np.concatenate([np.cos(ang) * 7.0, [0.0, 0.0, -0.0, 3.0, -3.0, 0.0]])
+    vrw = np.concatenate([np.sin(ang) * 7.0, [2.0, -2.0, 2.0, 0.0, 0.0, 0.0]])
+    vrw2 = urw * urw + vrw * vrw
+    got = wind.relative_coefficients(p, jnp.asarray(urw), jnp.asarray(vrw), jnp.asarray(vrw2))
+    want = wind.coefficients(p, -jnp.arctan2(jnp.asarray(vrw), jnp.asarray(urw)))
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(np.asarray(g), np.asarray(w), rtol=0, atol=1e-14)
+    assert [float(c[-1]) for c in got] == [float(c[-1]) for c in want]  # still air: gamma = 0 exactly
+
+
+def test_sea_fold_in_is_jax_fold_in():
+    """The sea's ``fold_in`` (Threefry written out) equals ``jax.random.fold_in`` of a raw key bit
+    for bit, for the sea's stream tags and edge values of the data word."""
+    from usvjax.model._sea_noise import TAG_INIT, TAG_STEP, fold_in
+
+    for i in range(20):
+        key = trajectory_key(11, i)
+        for tag in (TAG_STEP, TAG_INIT, 0, 1, 0xFFFFFFFF):
+            np.testing.assert_array_equal(np.asarray(fold_in(key, tag)), np.asarray(jax.random.fold_in(key, tag)))
+
+
 def test_gust_variance_matches_davenport():
     """The harmonics carry 6 kappa V^2 times the band fraction (the Davenport integral over
     [R_LOW, R_HIGH] by quadrature), and a long series has that variance (5 %: 32 harmonics

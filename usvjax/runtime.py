@@ -9,8 +9,9 @@ Importing usvjax changes nothing global. ``configure()`` does, before JAX's back
 * compile cache: the persistent compilation cache in ``USVJAX_CACHE_DIR`` (default
   ``~/.cache/usvjax/jax``; ``off`` disables it), so a second run of a variant loads its program;
 * fusion: ``USVJAX_XLA_FUSION`` = ``multi-output`` (default) adds XLA:CPU's multi-output fusion
-  (``--xla_backend_extra_options=xla_cpu_use_multi_output_fusion``) and, on x86-64, code without
-  FMA (``--xla_cpu_max_isa=AVX``) to ``XLA_FLAGS``. XLA then fuses without duplicating shared
+  (``--xla_backend_extra_options=xla_cpu_use_multi_output_fusion``), its small-while-loop
+  hoisting for every loop (``SMALL_WHILE``: the time loop compiled as one kernel) and, on x86-64,
+  code without FMA (``--xla_cpu_max_isa=AVX``) to ``XLA_FLAGS``. XLA then fuses without duplicating shared
   work (``fusion_barrier`` is then the identity): the step is
   ~1.6x faster on a CPU. Without FMA every multiply and add is rounded on its own, so a number
   does not depend on how XLA groups operations into kernels, which multi-output fusion does
@@ -40,6 +41,13 @@ DEFAULT_FUSION = "multi-output"
 MULTI_OUTPUT_FUSION = "xla_cpu_use_multi_output_fusion"
 """The XLA:CPU backend option (an entry of ``--xla_backend_extra_options``) that turns on
 multi-output fusion and turns off duplicating producers into several fusions."""
+SMALL_WHILE = "xla_cpu_small_while_loop_byte_threshold=1000000000"
+"""The XLA:CPU backend option that hoists every while loop whose buffers are under the threshold
+(bytes; XLA's default 1024) into one function, which the thunk emitter compiles as a single
+kernel instead of a series of thunks (``xla/service/cpu/small_while_loop_hoisting_pass.h``):
+the engine's time loop then runs without the per-iteration thunk dispatch. The same numbers bit
+for bit; on the bench problem (B = 10 000 x 600 s, idle, runs alternated with XLA's default
+threshold) 1.0-1.2x (``studies/benchmark/README.md``, "Issue 23")."""
 NO_FMA = "--xla_cpu_max_isa=AVX"
 """XLA:CPU's code without FMA instructions (x86-64), so LLVM cannot contract a multiply and an add."""
 
@@ -81,18 +89,20 @@ def fusion_mode(value: str | None = None) -> str:
 
 
 def with_multi_output_fusion(flags: str) -> str:
-    """``flags`` (an ``XLA_FLAGS`` value) with ``MULTI_OUTPUT_FUSION`` among its backend extra
-    options (added to an ``--xla_backend_extra_options`` already there, else as a new flag) and,
-    on x86-64, ``NO_FMA`` unless the flags name an ISA already."""
+    """``flags`` (an ``XLA_FLAGS`` value) with ``MULTI_OUTPUT_FUSION`` and ``SMALL_WHILE`` among
+    its backend extra options (added to an ``--xla_backend_extra_options`` already there, else as
+    a new flag; an option the flags name already is kept as given) and, on x86-64, ``NO_FMA``
+    unless the flags name an ISA already."""
     words = flags.split()
-    if MULTI_OUTPUT_FUSION not in flags:
+    missing = ",".join(e for e in (MULTI_OUTPUT_FUSION, SMALL_WHILE) if e.split("=")[0] not in flags)
+    if missing:
         key = "--xla_backend_extra_options="
         at = [i for i, w in enumerate(words) if w.startswith(key)]
         if at:
             rest = words[at[0]][len(key) :]
-            words[at[0]] = f"{key}{MULTI_OUTPUT_FUSION}" + (f",{rest}" if rest else "")
+            words[at[0]] = f"{key}{missing}" + (f",{rest}" if rest else "")
         else:
-            words.append(f"{key}{MULTI_OUTPUT_FUSION}")
+            words.append(f"{key}{missing}")
     if "xla_cpu_max_isa" not in flags and platform.machine().lower() in ("x86_64", "amd64"):
         words.append(NO_FMA)
     return " ".join(words)

@@ -76,8 +76,9 @@ def add_parser(sub) -> None:
         "--impls",
         default=None,
         metavar="NAME,...",
-        help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax,usvjax-env (default: all; "
-        "usvjax-env = usvjax with current, wind and waves on)",
+        help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax,usvjax-env,usvjax-fused (default: all "
+        "but usvjax-fused; usvjax-env = usvjax with current, wind and waves on; usvjax-fused = usvjax's "
+        'closed loop on the fused engine, simulation.engine = "fused")',
     )
     p.add_argument(
         "--isolate",

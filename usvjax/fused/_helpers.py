@@ -5,7 +5,7 @@ truncating integer division; bit casts (llvmlite ``bitcast``); Threefry-2x32 on 
 int64 (``jax._src.random.threefry2x32._threefry2x32_lowering``: key schedule with the constant
 0x1BD11BDA, rotations (13, 15, 26, 6) and (17, 29, 16, 24), 20 rounds; Salmon et al., SC'11).
 
-``psin``/``pcos``: the branch-free polynomial sin/cos of ``usvjax.fused._trig`` (<= 1 ulp for
+``psincos``: the branch-free polynomial sin and cos of ``usvjax.fused._trig`` (<= 1 ulp for
 |x| <= ``_trig.LIMIT``; libm beyond it).
 """
 
@@ -160,16 +160,11 @@ def _threefry2x32(k1, k2, c1, c2):
     return x0, x1
 
 
-@register_jitable
-def _psin(x):
-    s, _ = sincos(x)
-    return s if abs(x) <= LIMIT else _NAN  # beyond 2^20 pi/2 rad: NaN (the trajectory is flagged)
-
-
-@register_jitable
-def _pcos(x):
-    _, c = sincos(x)
-    return c if abs(x) <= LIMIT else _NAN
+@register_jitable(inline="always")
+def _psincos(x):
+    s, c = sincos(x)
+    ok = abs(x) <= LIMIT  # beyond 2^20 pi/2 rad: NaN (the trajectory is flagged)
+    return (s if ok else _NAN), (c if ok else _NAN)
 
 
 @register_jitable(inline="always")

@@ -33,7 +33,7 @@ import numpy as np
 
 from ._translate import Emitter, Val, _kind
 
-VERSION = "1"  # bump when the generated code changes meaning (part of the source hash)
+VERSION = "2"  # bump when the generated code changes meaning (part of the source hash)
 
 
 @dataclass(frozen=True)
@@ -104,11 +104,24 @@ class Source:
 
 
 def generate(
-    init_jaxpr, step_jaxpr, final_jaxpr, pcols, ccols, rcols, counts, width: int = 16, fast_trig: bool = False
+    init_jaxpr,
+    step_jaxpr,
+    final_jaxpr,
+    pcols,
+    ccols,
+    rcols,
+    counts,
+    width: int = 16,
+    fast_trig: bool = False,
+    ucols=(),
+    shared: tuple[bool, ...] | None = None,
 ) -> Source:
     """The kernel module's source. ``*_jaxpr``: ClosedJaxprs of one trajectory, with flat inputs
     (params) -> carry, (params, carry, k) -> carry, (params, carry, k) -> results. ``counts``:
-    (float, int) rows of params and carry.
+    (float, int) rows of params and carry. ``shared`` (one flag per params leaf; None: none): the
+    flagged leaves are the same for every trajectory of the batch, laid out in ``ucols`` (the
+    others in ``pcols``), read once per block from ``UF``/``UI`` and *uniform*: what depends on
+    them alone is computed once per step for the block, not once per lane.
 
     A block is ``width`` lanes (a constant of the generated code) in ONE float64 buffer: row r of
     lane j at ``r * width + j`` (integer rows hold the int64 bit pattern), params rows first, then
@@ -135,7 +148,11 @@ def generate(
         return f"{'RF' if a == 'F' else 'RI'}[{r}, lo + j] = {e}"
 
     e0 = Emitter(hoist=False, fast_trig=fast_trig, prefix="a")
-    ld_p, pv = _loads(pcols, param_load, "p")
+    ld_p, bv = _loads(pcols, param_load, "p")
+    ld_u, uv = _loads(list(ucols), lambda a, r: f"U{a}[{r}]", "u", uniform=True)
+    flags = shared if shared is not None else (False,) * (len(bv) + len(uv))
+    it_b, it_u = iter(bv), iter(uv)
+    pv = [next(it_u) if f else next(it_b) for f in flags]
     out0 = e0.closed(init_jaxpr, pv)
     prims |= e0.primitives
 
@@ -156,14 +173,15 @@ def generate(
         "import numpy as np",
         "import numba as nb",
         "from usvjax.fused._helpers import (_NAN, _INF, _fmax, _fmin, _fsign, _round_away, _idiv, _irem, _f2i,",
-        "    _srl64, _u64_to_f, _i64_as_f64, _f64_as_i64, _threefry2x32, _psin, _pcos, _patan2, _sqrt)",
+        "    _srl64, _u64_to_f, _i64_as_f64, _f64_as_i64, _threefry2x32, _psincos, _patan2, _sqrt)",
         "",
         f"WIDTH = {W}",
         "",
         "",
         "@nb.njit(cache=True, error_model='numpy', nogil=True)",
-        "def block(PF, PI, RF, RI, lo, hi, n_steps):",
+        "def block(PF, PI, UF, UI, RF, RI, lo, hi, n_steps):",
         "    n = hi - lo",
+        *_indent(ld_u, 1),
         f"    BUF = np.empty({max(rows, 1) * W}, np.float64)",
         f"    for j in range({W}):",
         "        src = lo + min(j, n - 1)",
@@ -186,11 +204,11 @@ def generate(
         "",
         "",
         "@nb.njit(cache=True, parallel=True)",
-        "def kernel(PF, PI, RF, RI, B, n_steps, lanes):",
+        "def kernel(PF, PI, UF, UI, RF, RI, B, n_steps, lanes):",
         "    n_blocks = (B + lanes - 1) // lanes",
         "    for b in nb.prange(n_blocks):",
         "        lo = b * lanes",
-        "        block(PF, PI, RF, RI, lo, min(lo + lanes, B), n_steps)",
+        "        block(PF, PI, UF, UI, RF, RI, lo, min(lo + lanes, B), n_steps)",
         "",
     ]
     return Source("\n".join(L), frozenset(prims))

@@ -35,11 +35,29 @@ _UNARY_F = {
     "logistic": "(1.0 / (1.0 + math.exp(-({}))))",
     "square": "(({0}) * ({0}))",
 }
-_POLY = {"sin": "_psin({})", "cos": "_pcos({})"}  # the polynomial sin/cos (``fast_trig``)
+_POLY = ("sin", "cos")  # by the polynomial ``_psincos`` under ``fast_trig``
 
 
 class Elementwise(Base):
     """Rules ``p_<primitive>(params, inputs, out_aval, uniform)`` of elementwise primitives."""
+
+    def _sincos(self, ins, aval, u, which: int) -> Val:
+        """sin (``which`` 0) or cos (1) of each component by ``_psincos``: one polynomial
+        evaluation gives both, so sin and cos of the same value (the heading at every RK4
+        stage) cost one (the pair is kept like any common subexpression)."""
+        (x,) = ins
+        comps = []
+        for c in self._bcast(x, int(np.prod(aval.shape)) if aval.shape else 1):
+            key = ("_psincos", c, u and self.hoist)
+            pair = self.memo.get(key) if self.indent == 0 else None
+            if pair is None:
+                base = self.fresh()
+                pair = (f"{base}_s", f"{base}_c")
+                self.line(f"{pair[0]}, {pair[1]} = _psincos({c})", u)
+                if self.indent == 0:
+                    self.memo[key] = pair
+            comps.append(pair[which])
+        return Val(comps, tuple(aval.shape), np.dtype(aval.dtype), u)
 
     # ---------------------------------------------------------------------------- arithmetic
     def p_add(self, p, ins, aval, u):
@@ -257,8 +275,9 @@ def _add_unary(name: str, fmt: str) -> None:
     def rule(self, p, ins, aval, u, _fmt=fmt, _name=name):
         if _kind(aval.dtype) != "f":
             raise Unsupported(f"{_name} of {aval.dtype}")
-        f = _POLY.get(_name, _fmt) if self.fast_trig else _fmt
-        return self._elementwise(f, ins, aval, u)
+        if self.fast_trig and _name in _POLY:
+            return self._sincos(ins, aval, u, 0 if _name == "sin" else 1)
+        return self._elementwise(_fmt, ins, aval, u)
 
     setattr(Elementwise, f"p_{name}", rule)
 

@@ -33,14 +33,19 @@ from ..simulate import (
     init,
     sample_at,
     sample_ok,
+    shared_leaves,
     trajectory_step,
 )
 from ._kernel import generate, layout, load
 from ._translate import Unsupported
 
-WIDTH = 16
+WIDTH = 32
 """Lanes of a block in the generated code (a multiple of the SIMD width: 8 float64 per AVX-512
-register); one thread steps a block through the whole time loop."""
+register); one thread steps a block through the whole time loop. On the bench problem, B = 4000
+x 150 s, idle 2-core EPYC, LLVM's default vector width: 16 lanes 36.5 M trajectory-steps/s,
+32 lanes 65.4; with 512-bit vectors 42.8, 60.5 and 64 lanes 49.4; 32 lanes again at B = 8000:
+55.5-60.7 (256-bit) and 54.5-55.1 (512-bit) (``studies/benchmark/README.md``, "Fused engine").
+The lanes of a block run the same code whatever L: results do not depend on it, bit for bit."""
 DEFAULT_LANES = WIDTH
 """Trajectories per block (at most ``WIDTH``: the remaining lanes repeat the block's last one)."""
 
@@ -48,23 +53,26 @@ DEFAULT_LANES = WIDTH
 @dataclasses.dataclass(frozen=True)
 class Options:
     """``lanes``: trajectories per block (1 .. ``WIDTH``); ``threads``: Numba threads (None:
-    Numba's default, one per core); ``fast_trig``: sin, cos and atan2 by the branch-free
-    polynomials of ``_trig`` (vectorised by LLVM) instead of libm (scalar calls)."""
+    Numba's default, one per core); ``fast_trig`` (default): sin, cos and atan2 by the
+    branch-free polynomials of ``_trig`` (<= 1 ulp; vectorised by LLVM) instead of libm (scalar
+    calls, which keep the lane loop from vectorising: about 3x slower). Either way the
+    statistics agree with the XLA engine's to 1e-12 relative, not bit for bit
+    (``studies/benchmark/README.md``, "Fused engine": the table over the named studies)."""
 
     lanes: int = DEFAULT_LANES
     threads: int | None = None
-    fast_trig: bool = False
+    fast_trig: bool = True
 
     @classmethod
     def from_env(cls) -> Options:
-        """The options of ``usvjax.batch.run``'s fused path: ``USVJAX_FUSED_FAST_TRIG=1``,
+        """The options of ``usvjax.batch.run``'s fused path: ``USVJAX_FUSED_FAST_TRIG=0`` (libm),
         ``USVJAX_FUSED_LANES``, ``USVJAX_FUSED_THREADS`` (the defaults where unset)."""
         env = os.environ
         threads = env.get("USVJAX_FUSED_THREADS")
         return cls(
             lanes=int(env.get("USVJAX_FUSED_LANES", DEFAULT_LANES)),
             threads=int(threads) if threads else None,
-            fast_trig=env.get("USVJAX_FUSED_FAST_TRIG", "0") == "1",
+            fast_trig=env.get("USVJAX_FUSED_FAST_TRIG", "1") != "0",
         )
 
 
@@ -133,9 +141,13 @@ class Program:
 
     kernel: Any
     pcols: list
+    ucols: list
+    shared: tuple[bool, ...] | None
     rcols: list
     npf: int
     npi: int
+    nuf: int
+    nui: int
     nrf: int
     nri: int
     out_dtypes: list
@@ -144,7 +156,7 @@ class Program:
 
 
 @functools.lru_cache(maxsize=32)
-def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: bool) -> Program:
+def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: bool, shared) -> Program:
     t0 = time.perf_counter()
     ptree = ptree_key.tree
     f_init, f_step, f_final, carry0 = _functions(structure, observer, ptree)
@@ -155,7 +167,9 @@ def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: boo
     js = _dce(jax.make_jaxpr(f_step)(*pl, *cl, k))
     jf = _dce(jax.make_jaxpr(f_final)(*pl, *cl, k))
     outs = [v.aval for v in jf.jaxpr.outvars]
-    pcols, npf, npi = layout(pl)
+    flags = shared if shared is not None else (False,) * len(pl)
+    pcols, npf, npi = layout([a for a, f in zip(pl, flags, strict=True) if not f])
+    ucols, nuf, nui = layout([a for a, f in zip(pl, flags, strict=True) if f])
     ccols, ncf, nci = layout(cl)
     rcols, nrf, nri = layout(outs)
     for a in list(pl) + list(cl) + outs:
@@ -163,14 +177,27 @@ def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: boo
             np.issubdtype(a.dtype, np.integer) or np.dtype(a.dtype) == np.bool_
         ):
             raise Unsupported(f"dtype {a.dtype}")
-    src = generate(ji, js, jf, pcols, ccols, rcols, (npf, npi, ncf, nci), width=WIDTH, fast_trig=fast_trig)
+    src = generate(ji, js, jf, pcols, ccols, rcols, (npf, npi, ncf, nci), WIDTH, fast_trig, ucols=ucols, shared=shared)
     try:
         import numba  # noqa: F401
     except ImportError:
         raise Unsupported("numba is not installed") from None
     mod = load(src.text)
     return Program(
-        mod.kernel, pcols, rcols, npf, npi, nrf, nri, [a.dtype for a in outs], src.primitives, time.perf_counter() - t0
+        mod.kernel,
+        pcols,
+        ucols,
+        shared,
+        rcols,
+        npf,
+        npi,
+        nuf,
+        nui,
+        nrf,
+        nri,
+        [a.dtype for a in outs],
+        src.primitives,
+        time.perf_counter() - t0,
     )
 
 
@@ -191,11 +218,13 @@ class _TreeKey:
         return isinstance(other, _TreeKey) and self._sig() == other._sig()
 
 
-def program(structure: Structure, observer: Observer, params: Params, fast_trig: bool = False) -> Program:
-    """The compiled program for a batch ``params`` (cast already); raises ``Unsupported``."""
+def program(structure: Structure, observer: Observer, params: Params, fast_trig: bool = False, shared=None) -> Program:
+    """The compiled program for a batch ``params`` (cast already) whose ``shared`` leaves (one
+    flag per leaf, ``usvjax.simulate.shared_leaves``; None: none) are equal in every row;
+    raises ``Unsupported``."""
     if structure.jnp_dtype != jnp.float64:
         raise Unsupported(f"dtype {structure.dtype}")
-    return _program(structure, observer, _TreeKey(_one(params)), fast_trig)  # type: ignore[arg-type]  # observers are frozen dataclasses
+    return _program(structure, observer, _TreeKey(_one(params)), fast_trig, shared)  # type: ignore[arg-type]  # observers are frozen dataclasses
 
 
 def _pack(cols, leaves, nf, ni, B):
@@ -215,9 +244,12 @@ def run_fused(
     cannot run this program)."""
     params = cast_params(params, structure.jnp_dtype)
     params = jax.tree.map(np.asarray, params)
-    prog = program(structure, observer, params, options.fast_trig)
+    prog = program(structure, observer, params, options.fast_trig, shared_leaves(params))
     B = batch_size(params)
-    PF, PI = _pack(prog.pcols, jax.tree.leaves(params), prog.npf, prog.npi, B)
+    leaves = jax.tree.leaves(params)
+    flags = prog.shared if prog.shared is not None else (False,) * len(leaves)
+    PF, PI = _pack(prog.pcols, [x for x, f in zip(leaves, flags, strict=True) if not f], prog.npf, prog.npi, B)
+    UF, UI = _pack(prog.ucols, [x[:1] for x, f in zip(leaves, flags, strict=True) if f], prog.nuf, prog.nui, 1)
     RF = np.empty((prog.nrf, B), np.float64)
     RI = np.zeros((prog.nri, B), np.int64)
     import numba
@@ -226,7 +258,9 @@ def run_fused(
     want = options.threads or old
     numba.set_num_threads(min(want, numba.config.NUMBA_NUM_THREADS))
     try:
-        prog.kernel(PF, PI, RF, RI, B, structure.n_steps, min(WIDTH, max(1, int(options.lanes))))
+        prog.kernel(
+            PF, PI, UF.reshape(-1), UI.reshape(-1), RF, RI, B, structure.n_steps, min(WIDTH, max(1, int(options.lanes)))
+        )
     finally:
         numba.set_num_threads(old)
     out = {}

@@ -28,7 +28,10 @@ class Val:
 
 
 def _kind(dtype) -> str:
-    d = np.dtype(dtype)
+    try:
+        d = np.dtype(dtype)
+    except TypeError:  # not a NumPy dtype, e.g. a typed PRNG key (key<fry>)
+        raise Unsupported(f"dtype {dtype}") from None
     if d == np.bool_:
         return "b"
     if d == np.float64:

@@ -7,8 +7,8 @@ pio2_3t of FreeBSD msun e_rem_pio2.c) kept as a double-double, then FreeBSD msun
 FreeBSD k_sin.c and k_cos.c); the quadrant n mod 4 selects and signs them without branches, so
 LLVM vectorises a loop of them. The same code as the benchmark's hand-tuned kernel
 (``benchmarks/_sincos.py``: the package cannot import the benchmark folder, which is not part of
-the wheel). Valid for |x| <= LIMIT = 2^20 pi/2; the callers (``_helpers._psin``/``_pcos``) use
-libm beyond it.
+the wheel). Valid for |x| <= LIMIT = 2^20 pi/2; the caller (``_helpers._psincos``) returns
+NaN beyond it (the trajectory is then flagged as diverged).
 """
 
 from __future__ import annotations

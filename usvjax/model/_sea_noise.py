@@ -10,7 +10,6 @@ nothing depends on batch layout, chunk size, device count or how steps are group
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jax.extend.random import threefry_2x32
 
@@ -18,9 +17,18 @@ TAG_STEP = 0x5EA0_0001  # per-step normals (current speed and direction, wave fi
 TAG_INIT = 0x5EA0_0002  # numbers drawn once per trajectory (initial states, gust phases)
 
 
+def fold_in(key, tag: int):
+    """``jax.random.fold_in(key, tag)`` of a raw key, bit for bit, written as what it computes for
+    Threefry keys: ``threefry_2x32(key, threefry_seed(tag))`` = ``threefry_2x32(key, [0, tag])``
+    for a 32-bit ``tag`` (jax 0.10, ``jax/_src/random/threefry2x32.py``: ``_threefry_fold_in``,
+    ``_threefry_seed``; ``tests/test_sea.py`` checks the equality). Written out, the program
+    holds no typed-key operations, which the fused engine does not translate."""
+    return threefry_2x32(jnp.asarray(key, jnp.uint32), jnp.array([0, tag], jnp.uint32))
+
+
 def _words(key, tag: int, counters, n_blocks: int):
     """Threefry words (K, 2 n_blocks) for counters (K,) under ``fold_in(key, tag)``."""
-    k = jax.random.fold_in(jnp.asarray(key, jnp.uint32), tag)
+    k = fold_in(key, tag)
     K = counters.shape[0]
     x0 = jnp.repeat(counters.astype(jnp.uint32), n_blocks)
     x1 = jnp.tile(jnp.arange(n_blocks, dtype=jnp.uint32), K)

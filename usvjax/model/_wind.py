@@ -105,12 +105,15 @@ class WindParams(NamedTuple):
 
 
 class GustState(NamedTuple):
-    """The gust harmonics: phasors z (N, 2) = (cos, sin) of omega_i t + phi_i, their amplitudes
-    a (N,) [m/s] and rotations per step rot (N, 2) = (cos, sin) of omega_i dt."""
+    """The gust harmonics: phasors (zc, zs) (N,) each = (cos, sin) of omega_i t + phi_i, their
+    amplitudes a (N,) [m/s] and rotations per step (rc, rs) (N,) each = (cos, sin) of omega_i dt
+    (separate arrays: XLA streams each contiguously instead of gathering every other element)."""
 
-    z: jnp.ndarray
+    zc: jnp.ndarray
+    zs: jnp.ndarray
     a: jnp.ndarray
-    rot: jnp.ndarray
+    rc: jnp.ndarray
+    rs: jnp.ndarray
 
 
 def band_fraction():
@@ -126,17 +129,19 @@ def gust_init(p: WindParams, jitter, phase, dt, dtype) -> GustState:
     var = 6.0 * p.gust_kappa * p.speed**2 * ((1.0 + lo**2) ** (-1.0 / 3.0) - (1.0 + hi**2) ** (-1.0 / 3.0))
     omega = 2.0 * jnp.pi * p.speed * r / p.gust_length
     ph = 2.0 * jnp.pi * phase
-    z = jnp.stack([jnp.cos(ph), jnp.sin(ph)], axis=-1)
-    rot = jnp.stack([jnp.cos(omega * dt), jnp.sin(omega * dt)], axis=-1)
-    return GustState(z.astype(dtype), jnp.sqrt(2.0 * var).astype(dtype), rot.astype(dtype))
+    return GustState(
+        jnp.cos(ph).astype(dtype),
+        jnp.sin(ph).astype(dtype),
+        jnp.sqrt(2.0 * var).astype(dtype),
+        jnp.cos(omega * dt).astype(dtype),
+        jnp.sin(omega * dt).astype(dtype),
+    )
 
 
 def gust_step(g: GustState):
-    """``(gust speed u_g [m/s] at this step, the harmonics one step on)``."""
-    u = jnp.sum(g.a * g.z[:, 0])
-    c, s = g.rot[:, 0], g.rot[:, 1]
-    z = jnp.stack([g.z[:, 0] * c - g.z[:, 1] * s, g.z[:, 0] * s + g.z[:, 1] * c], axis=-1)
-    return u, g._replace(z=z)
+    """``(gust speed u_g [m/s] at this step, the harmonics one step on)``: an exact rotation."""
+    u = jnp.sum(g.a * g.zc)
+    return u, g._replace(zc=g.zc * g.rc - g.zs * g.rs, zs=g.zc * g.rs + g.zs * g.rc)
 
 
 def coefficients(p: WindParams, gamma):
@@ -152,6 +157,29 @@ def coefficients(p: WindParams, gamma):
     return cx, cy, cn
 
 
+def relative_coefficients(p: WindParams, urw, vrw, vrw2):
+    """Blendermann's C_X, C_Y, C_N at the relative wind (u_rw, v_rw), V_rw^2 = ``vrw2``: the same
+    law as ``coefficients(p, -atan2(v_rw, u_rw))`` with cos(gamma) = u_rw / V_rw and
+    sin(gamma) = -v_rw / V_rw (no wind: gamma = 0) instead of three trigonometric functions of
+    gamma; only |gamma| = atan2(|v_rw|, u_rw) is computed (the bow/stern choice and C_N), so
+    every branch is decided as there. Equal to ``coefficients`` to a few ulp."""
+    row = jnp.take(jnp.asarray(BLENDERMANN, jnp.result_type(urw)), jnp.asarray(p.vessel_type, jnp.int32) - 1, axis=0)
+    cdt, bow, stern, delta = row[0], row[1], row[2], row[3]
+    abs_gamma = jnp.arctan2(jnp.abs(vrw), urw)
+    still = vrw2 == 0.0
+    vr = jnp.sqrt(jnp.where(still, 1.0, vrw2))
+    cos_g = jnp.where(still, 1.0, urw / vr)
+    sin_g = jnp.where(still, 0.0, -vrw / vr)
+    cdl_af = jnp.where(abs_gamma <= 0.5 * jnp.pi, bow, stern)
+    cdl = cdl_af * p.frontal_area / p.lateral_area
+    sin2 = 2.0 * sin_g * cos_g  # sin(2 gamma)
+    den = 1.0 - 0.5 * delta * (1.0 - cdl / cdt) * sin2 * sin2
+    cx = -cdl_af * cos_g / den
+    cy = cdt * sin_g / den
+    cn = (p.lateral_centroid / p.length - 0.18 * (abs_gamma - 0.5 * jnp.pi)) * cy
+    return cx, cy, cn
+
+
 def forces(p: WindParams, wind_speed, u, v, cos_psi, sin_psi):
     """Body-frame wind force and moment (3 components) [N, N, N m] at wind speed ``wind_speed``."""
     beta = jnp.deg2rad(p.direction)
@@ -159,9 +187,9 @@ def forces(p: WindParams, wind_speed, u, v, cos_psi, sin_psi):
     uw = wind_speed * (cb * cos_psi + sb * sin_psi)  # V_w cos(beta - psi)
     vw = wind_speed * (sb * cos_psi - cb * sin_psi)  # V_w sin(beta - psi)
     urw, vrw = u - uw, v - vw
-    gamma = -jnp.arctan2(vrw, urw)
-    q = 0.5 * AIR_DENSITY * (urw * urw + vrw * vrw)
-    cx, cy, cn = coefficients(p, gamma)
+    vrw2 = urw * urw + vrw * vrw
+    q = 0.5 * AIR_DENSITY * vrw2
+    cx, cy, cn = relative_coefficients(p, urw, vrw, vrw2)
     return q * cx * p.frontal_area, q * cy * p.lateral_area, q * cn * p.lateral_area * p.length
 
 

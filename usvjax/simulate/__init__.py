@@ -28,7 +28,7 @@ from ._loop import _sample_ok as sample_ok  # the divergence test of one sample 
 from ._loop import _trajectory_step as trajectory_step  # one step of simulate's scan (for usvjax.fused)
 from ._problem import InitialOffset, Params, Structure, batch_size, cast_params, stack_params, trajectory_key
 from ._rk4 import rk4_step
-from ._sharding import batch_sharding, pad_batch, shard_params
+from ._sharding import batch_sharding, pad_batch, shard_params, shared_leaves
 
 __all__ = [
     "CHANNELS",
@@ -58,6 +58,7 @@ __all__ = [
     "plant_derivative",
     "sample_at",
     "shard_params",
+    "shared_leaves",
     "simulate",
     "stack_params",
     "step",

@@ -34,3 +34,21 @@ def pad_batch(params: Params, multiple: int, minimum: int = 1) -> tuple[Params, 
 def shard_params(params: Params, devices=None) -> Params:
     """Place a batch on the devices, split along the trajectory axis (its size must divide)."""
     return jax.device_put(params, batch_sharding(devices))
+
+
+def shared_leaves(params: Params) -> tuple[bool, ...] | None:
+    """One flag per leaf of a batch (``jax.tree.leaves`` order): True where every row holds the
+    same value, bit for bit (the random key never). None when no leaf is (or B < 2). The fused
+    engine reads the flagged leaves once per block instead of once per trajectory."""
+    if batch_size(params) < 2:
+        return None
+    flags = [x is not params.key and _rows_equal(np.asarray(x)) for x in jax.tree.leaves(params)]
+    return tuple(flags) if any(flags) else None
+
+
+def _rows_equal(a: np.ndarray) -> bool:
+    """Whether every row of ``a`` has the bytes of its first (so -0.0 differs from 0.0)."""
+    if a.ndim == 0:
+        return False
+    raw = np.ascontiguousarray(a).view(np.uint8).reshape(a.shape[0], -1)
+    return bool(np.all(raw == raw[:1]))
