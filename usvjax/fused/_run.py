@@ -44,7 +44,7 @@ WIDTH = 32
 register); one thread steps a block through the whole time loop. On the bench problem, B = 4000
 x 150 s, idle 2-core EPYC, LLVM's default vector width: 16 lanes 36.5 M trajectory-steps/s,
 32 lanes 65.4; with 512-bit vectors 42.8, 60.5 and 64 lanes 49.4; 32 lanes again at B = 8000:
-55.5-60.7 (256-bit) and 54.5-55.1 (512-bit) (``studies/benchmark/README.md``, "Fused engine").
+55.5-60.7 (256-bit) and 54.5-55.1 (512-bit) (docs/explanation/fused-engine.md, "Speed").
 The lanes of a block run the same code whatever L: results do not depend on it, bit for bit."""
 DEFAULT_LANES = WIDTH
 """Trajectories per block (at most ``WIDTH``: the remaining lanes repeat the block's last one)."""
@@ -55,9 +55,10 @@ class Options:
     """``lanes``: trajectories per block (1 .. ``WIDTH``); ``threads``: Numba threads (None:
     Numba's default, one per core); ``fast_trig`` (default): sin, cos and atan2 by the
     branch-free polynomials of ``_trig`` (<= 1 ulp; vectorised by LLVM) instead of libm (scalar
-    calls, which keep the lane loop from vectorising: about 3x slower). Either way the
-    statistics agree with the XLA engine's to 1e-12 relative, not bit for bit
-    (``studies/benchmark/README.md``, "Fused engine": the table over the named studies)."""
+    calls, which keep the lane loop from vectorising: about 3x slower). With the polynomials the
+    statistics are XLA's to the last bits of each call, carried by the closed loop (6.6e-15 to
+    4.8e-10 relative on converged rows of the named studies); with libm they are XLA's bit for bit
+    where XLA calls libm too (docs/explanation/fused-engine.md, "Agreement over the named studies")."""
 
     lanes: int = DEFAULT_LANES
     threads: int | None = None
