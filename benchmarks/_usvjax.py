@@ -89,9 +89,12 @@ def compile(problem: BenchProblem, dtype: str = "float64", full: bool = False, e
     (compiled, prepared params, B)."""
     from usvjax.batch import compile as compile_batch
     from usvjax.metrics import Statistics, TrackingError
+    from usvjax.simulate import shared_leaves
 
     observer = Statistics() if full else TrackingError()
-    return compile_batch(structure(problem, dtype, env), params(problem, env), observer)  # type: ignore[arg-type]  # both Observers
+    p = params(problem, env)
+    # what a study passes (``Study.shared``): the leaves equal in every row, unbatched where bit for bit
+    return compile_batch(structure(problem, dtype, env), p, observer, shared=shared_leaves(p))  # type: ignore[arg-type]  # both Observers
 
 
 def prepare(problem: BenchProblem) -> None:

@@ -144,7 +144,7 @@ def test_sub_batches_are_equal_and_in_order(monkeypatch):
 
     calls = []
 
-    def fake(structure, params, observer, record, devs, rows=0):
+    def fake(structure, params, observer, record, devs, rows=0, shared=None):
         n = int(np.shape(params.key)[0])
         calls.append((n, rows, len(devs)))
         first = np.asarray(params.observer.band)  # each row's own number comes back as its statistic

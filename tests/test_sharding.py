@@ -36,8 +36,13 @@ SCRIPT = textwrap.dedent(
     assert len(placed.key.sharding.device_set) == 2   # the default path really shards
     two, _ = run(st, p, Statistics())                               # padded to 8, 4 rows per device
     one, _ = run(st, p, Statistics(), devices=jax.devices()[:1])    # the same on one device
+    from usvjax.batch import unbatched_leaves
+    from usvjax.simulate import shared_leaves
+    assert unbatched_leaves(st, p, Statistics(), None, shared_leaves(p))  # some leaves go unbatched ...
+    shared, _ = run(st, p, Statistics(), shared=shared_leaves(p))  # ... replicated on both devices
     json.dump({"two": {k: np.asarray(v).tolist() for k, v in two.items()},
-               "one": {k: np.asarray(v).tolist() for k, v in one.items()}}, sys.stdout)
+               "one": {k: np.asarray(v).tolist() for k, v in one.items()},
+               "shared": {k: np.asarray(v).tolist() for k, v in shared.items()}}, sys.stdout)
     """
 )
 
@@ -59,3 +64,4 @@ def test_two_host_devices_equal_one_device_bit_for_bit():
         a = np.asarray(v, dtype=float)
         np.testing.assert_array_equal(np.asarray(res["two"][c], dtype=float), a, err_msg=f"2 devices: {c}")
         np.testing.assert_array_equal(np.asarray(res["one"][c], dtype=float), a, err_msg=f"1 device: {c}")
+        np.testing.assert_array_equal(np.asarray(res["shared"][c], dtype=float), a, err_msg=f"shared leaves: {c}")

@@ -3,14 +3,17 @@
 The bench problem (``benchmarks/_usvjax.py``: the paper's closed loop, TrackingError) through
 ``usvjax.fused.run_fused`` with its defaults; before Numba compiles it, the generated module's
 source is edited: ``nohash`` replaces each Threefry-2x32 call by one multiply, ``notrig`` each
-polynomial sin/cos and atan2 by one operation, ``both`` does both, ``none`` nothing. The results
+polynomial sin/cos and atan2 by one operation, ``both`` does both, ``nouniform`` computes the
+step's uniform prelude (time, reference: once per block and step) at the first step only, ``none``
+nothing. The results
 are WRONG except for ``none``: only the rates mean something (best of 3, B trajectories x T s;
 its own compile cache under the temp folder, one per ablation).
 
-    PYTHONPATH=. python benchmarks/probes/fused_ablations.py none|nohash|notrig|both [B] [T]
+    PYTHONPATH=. python benchmarks/probes/fused_ablations.py none|nohash|notrig|both|nouniform [B] [T]
 
 One-off measurement: run 2026-12-24 23:25 UTC, idle (the table in docs/explanation/fused-engine.md,
-"Where the time goes"; benchmarks/results/issue23-2026-12-24-fused-ablations.txt); not smoke-tested
+"Where the time goes"; benchmarks/results/issue23-2026-12-24-fused-ablations.txt; ``nouniform``
+2026-12-25: benchmarks/results/issue23-2026-12-25-xla-shared.txt); not smoke-tested
 (tests/test_bench_probes.py): a Numba compile of ~35 s per ablation.
 """
 
@@ -41,8 +44,21 @@ SINCOS = re.compile(r"_psincos\(([^()]+)\)")
 ATAN2 = re.compile(r"_patan2\(([^,]+), ([^()]+)\)")
 
 
+def _first_step_only(text: str) -> str:
+    """The step's uniform prelude (between ``for k in range(n_steps):`` and its lane loop) under
+    ``if k == 0:``: its values then stay those of the first step."""
+    lines = text.split("\n")
+    i = next(n for n, line in enumerate(lines) if line.strip().startswith("for k in range(n_steps)"))
+    j = next(n for n in range(i + 1, len(lines)) if lines[n].strip().startswith("for j in range("))
+    indent = " " * (len(lines[i]) - len(lines[i].lstrip()) + 4)
+    prelude = ["    " + line for line in lines[i + 1 : j]]
+    return "\n".join([*lines[: i + 1], indent + "if k == 0:", *prelude, *lines[j:]])
+
+
 def ablate(text: str) -> str:
     """The generated source with the chosen parts replaced by one operation each."""
+    if ABLATION == "nouniform":
+        return _first_step_only(text)
     if ABLATION in ("nohash", "both"):
         text = THREEFRY.sub(r"((\3 * 2654435761 + \4) & 4294967295, (\3 ^ \1) & 4294967295)", text)
     if ABLATION in ("notrig", "both"):

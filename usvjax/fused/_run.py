@@ -30,9 +30,8 @@ from ..simulate import (
     batch_size,
     cast_params,
     draw_noise,
+    final_sample,
     init,
-    sample_at,
-    sample_ok,
     shared_leaves,
     trajectory_step,
 )
@@ -111,14 +110,7 @@ def _functions(structure: Structure, observer: Observer, ptree):
         p = unflat_p(list(args[:n_p]))
         st, ac = jax.tree.unflatten(cdef, list(args[n_p:-1]))
         k = args[-1]
-        alive = ~st.diverged
-        smp = sample_at(structure, p, st, k)
-        ok = sample_ok(p, smp, alive)
-        st = st._replace(diverged=st.diverged | ~ok, t_diverged=jnp.where(alive & ~ok, smp.t, st.t_diverged))
-        ac = observer.update(structure, p, ac, smp, ok)
-        res = observer.finalize(structure, p, ac, st)
-        res["diverged"] = st.diverged
-        res["t_diverged"] = st.t_diverged
+        res, _ = final_sample(structure, observer, p, st, ac, k)
         return [res[c] for c in observer.columns]
 
     return f_init, f_step, f_final, carry0

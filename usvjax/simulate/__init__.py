@@ -24,13 +24,15 @@ from ._loop import (
     channels_of,
     simulate,
 )
-from ._loop import _sample_ok as sample_ok  # the divergence test of one sample (for usvjax.fused)
+from ._loop import _final as final_sample  # the final sample and finalize of one trajectory (for usvjax.fused)
 from ._loop import _trajectory_step as trajectory_step  # one step of simulate's scan (for usvjax.fused)
 from ._problem import InitialOffset, Params, Structure, batch_size, cast_params, stack_params, trajectory_key
 from ._rk4 import rk4_step
-from ._sharding import batch_sharding, pad_batch, shard_params, shared_leaves
+from ._sharding import batch_sharding, pad_batch, shard_params, shared_leaves, unbatch
+from ._unbatched import allowed_unbatched
 
 __all__ = [
+    "allowed_unbatched",
     "CHANNELS",
     "ENGINE_CHANNELS",
     "ENGINE_COLUMNS",
@@ -48,11 +50,11 @@ __all__ = [
     "channel_values",
     "channels_of",
     "draw_noise",
+    "final_sample",
     "fusion_barrier",
     "init",
     "observation",
     "rk4_step",
-    "sample_ok",
     "trajectory_step",
     "pad_batch",
     "plant_derivative",
@@ -64,5 +66,6 @@ __all__ = [
     "step",
     "times",
     "trajectory_key",
+    "unbatch",
     "vector_field",
 ]

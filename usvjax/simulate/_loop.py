@@ -273,9 +273,29 @@ def _trajectory_step(structure: Structure, observer: Observer, params: Params, s
     return kept, acc
 
 
-@functools.partial(jax.jit, static_argnames=("structure", "observer", "record", "remat"))
+def _final(structure: Structure, observer: Observer, params: Params, state: SimState, acc, k):
+    """The final sample at t_N of one trajectory (after step ``k`` = N): its divergence check, the
+    observer's last ``update`` and ``finalize``. Returns ``(results, state)``, ``results`` with the
+    ``ENGINE_COLUMNS``. Shared by ``simulate`` and the fused engine (``usvjax.fused``)."""
+    alive = ~state.diverged
+    smp = sample_at(structure, params, state, k)
+    ok = _sample_ok(params, smp, alive)
+    state = state._replace(diverged=state.diverged | ~ok, t_diverged=jnp.where(alive & ~ok, smp.t, state.t_diverged))
+    acc = observer.update(structure, params, acc, smp, ok)
+    res = observer.finalize(structure, params, acc, state)
+    res["diverged"] = state.diverged
+    res["t_diverged"] = state.t_diverged
+    return res, state
+
+
+@functools.partial(jax.jit, static_argnames=("structure", "observer", "record", "remat", "shared"))
 def simulate(
-    structure: Structure, params: Params, observer: Observer, record: RecordSpec | None = None, remat: bool = False
+    structure: Structure,
+    params: Params,
+    observer: Observer,
+    record: RecordSpec | None = None,
+    remat: bool = False,
+    shared: tuple[bool, ...] | None = None,
 ):
     """Simulate a batch (``params`` leaves have a leading axis B).
 
@@ -288,12 +308,18 @@ def simulate(
     (``n_steps / noise_block`` carries) and recomputes one block at a time: memory is
     O(B (n_steps / noise_block + noise_block)) instead of O(B n_steps). The default (False)
     traces exactly the program it always did.
+
+    ``shared`` (static; one flag per leaf of ``params``, ``jax.tree.leaves`` order): the flagged
+    leaves hold ONE row's value (no batch axis): the batch shares it, and the program computes what
+    depends on them alone once, not once per row (``usvjax.batch`` passes the leaves
+    ``shared_unbatched`` allows, which give every row's numbers bit for bit).
     """
     n = structure.n_steps
-    state = jax.vmap(lambda p: init(structure, p))(params)
-    acc = jax.vmap(lambda p: observer.init(structure, p))(params)
-    batched_step = jax.vmap(functools.partial(_trajectory_step, structure, observer), in_axes=(0, 0, 0, None, 0))
-    batched_noise = jax.vmap(functools.partial(draw_noise, structure), in_axes=(0, None))
+    pax = 0 if shared is None else jax.tree.unflatten(jax.tree.structure(params), [None if f else 0 for f in shared])
+    state = jax.vmap(lambda p: init(structure, p), in_axes=(pax,))(params)
+    acc = jax.vmap(lambda p: observer.init(structure, p), in_axes=(pax,))(params)
+    batched_step = jax.vmap(functools.partial(_trajectory_step, structure, observer), in_axes=(pax, 0, 0, None, 0))
+    batched_noise = jax.vmap(functools.partial(draw_noise, structure), in_axes=(pax, None))
 
     def one_step(carry, noise_k):
         k, st, ac = carry
@@ -323,7 +349,7 @@ def simulate(
             vals = channel_values(structure, p, smp, record.channels)
             return {c: jnp.where(s.diverged, jnp.nan, v) for c, v in vals.items()}
 
-        return jax.vmap(one)(params, st)
+        return jax.vmap(one, in_axes=(pax, 0))(params, st)
 
     k0 = jnp.zeros((), jnp.int32)
     if record is None:
@@ -341,19 +367,9 @@ def simulate(
         if rem:
             k, state, acc = run_steps((k, state, acc), rem)
 
-    # final sample at t_N
-    def final(p, st, ac):
-        alive = ~st.diverged
-        smp = sample_at(structure, p, st, k)
-        ok = _sample_ok(p, smp, alive)
-        st = st._replace(diverged=st.diverged | ~ok, t_diverged=jnp.where(alive & ~ok, smp.t, st.t_diverged))
-        ac = observer.update(structure, p, ac, smp, ok)
-        res = observer.finalize(structure, p, ac, st)
-        res["diverged"] = st.diverged
-        res["t_diverged"] = st.t_diverged
-        return res, st
-
-    results, state = jax.vmap(final)(params, state, acc)
+    results, state = jax.vmap(lambda p, st, ac: _final(structure, observer, p, st, ac, k), in_axes=(pax, 0, 0))(
+        params, state, acc
+    )
     if record is not None:
         last = record_now(state, k)
         recs = {c: jnp.concatenate([recs[c].T, last[c][:, None]], axis=1) for c in record.channels}

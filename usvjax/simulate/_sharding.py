@@ -31,15 +31,32 @@ def pad_batch(params: Params, multiple: int, minimum: int = 1) -> tuple[Params, 
     return jax.tree.map(lambda x: np.asarray(x)[idx], params), B
 
 
-def shard_params(params: Params, devices=None) -> Params:
-    """Place a batch on the devices, split along the trajectory axis (its size must divide)."""
-    return jax.device_put(params, batch_sharding(devices))
+def shard_params(params: Params, devices=None, shared: tuple[bool, ...] | None = None) -> Params:
+    """Place a batch on the devices, split along the trajectory axis (its size must divide); the
+    leaves flagged in ``shared`` (one row's value, no batch axis) are replicated on each."""
+    split = batch_sharding(devices)
+    if shared is None:
+        return jax.device_put(params, split)
+    whole = NamedSharding(split.mesh, PartitionSpec())
+    leaves, treedef = jax.tree.flatten(params)
+    return jax.tree.unflatten(
+        treedef, [jax.device_put(x, whole if f else split) for x, f in zip(leaves, shared, strict=True)]
+    )
+
+
+def unbatch(params: Params, shared: tuple[bool, ...] | None) -> Params:
+    """``params`` with each leaf flagged in ``shared`` replaced by its first row."""
+    if shared is None:
+        return params
+    leaves, treedef = jax.tree.flatten(params)
+    return jax.tree.unflatten(treedef, [x[0] if f else x for x, f in zip(leaves, shared, strict=True)])
 
 
 def shared_leaves(params: Params) -> tuple[bool, ...] | None:
     """One flag per leaf of a batch (``jax.tree.leaves`` order): True where every row holds the
     same value, bit for bit (the random key never). None when no leaf is (or B < 2). The fused
-    engine reads the flagged leaves once per block instead of once per trajectory."""
+    engine reads the flagged leaves once per block instead of once per trajectory; the XLA engine
+    takes those a study declares shared unbatched (``usvjax.batch.run``'s ``shared``)."""
     if batch_size(params) < 2:
         return None
     flags = [x is not params.key and _rows_equal(np.asarray(x)) for x in jax.tree.leaves(params)]

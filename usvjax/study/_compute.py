@@ -39,6 +39,7 @@ def compute_chunk(study: Study, chunk: Chunk) -> tuple[pd.DataFrame, pd.DataFram
         study.params(study.padded(chunk)),
         observer,
         study.record if rec_idx.size else None,
+        shared=study.shared(chunk.variant),  # the variant's constants: computed once per step, bit for bit
     )
     n = idx.size
     df = pd.DataFrame(study.inputs(idx))

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import config as cfg
 from ..batch import trajectory_keys
-from ..simulate import Params, RecordSpec, Structure
+from ..simulate import Params, RecordSpec, Structure, shared_leaves
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +126,7 @@ class Study:
     n_record: int  # the first n_record global indices are recorded
     command: list[str] | None = None  # the `usvjax sweep` argv that reproduces it (without --out)
     _structures: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
+    _shared: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def __getstate__(self):  # travels to Dask workers without its compiled-structure cache
         state = dict(self.__dict__)
@@ -211,6 +212,18 @@ class Study:
         """Traced params of trajectories ``index`` (B,) of one variant, keys included."""
         index = np.asarray(index, dtype=np.int64).reshape(-1)
         return cfg.build_params(self.values(index), trajectory_keys(self.seed, self.key_index(index)))
+
+    def shared(self, variant: int) -> tuple[bool, ...] | None:
+        """One flag per leaf of the variant's params (``jax.tree.leaves`` order): True where the
+        leaf is the same in every trajectory of the variant (no swept key, draw or seed reaches
+        it), tested on its first and last trajectories, which differ in every swept key that takes
+        two values (a grid's corners; a random design's draws) and in the seed. ``usvjax.batch.run``
+        checks the claim on every chunk before it uses it (``unbatched_leaves``)."""
+        if variant not in self._shared:
+            lo = variant * self.per_variant
+            probe = np.unique([lo, lo + self.per_variant - 1])
+            self._shared[variant] = shared_leaves(self.params(probe)) if probe.size > 1 else None
+        return self._shared[variant]
 
     def padded(self, chunk: Chunk) -> np.ndarray:
         """The chunk's indices padded to the study's chunk size with copies of its last one
