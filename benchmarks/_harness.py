@@ -57,7 +57,8 @@ class Settings:
     batches: tuple[tuple[int, float], ...] = ((1, 20.0), (100, 20.0), (1000, 20.0))
     scaling_batch: int = 100
     scaling_durations: tuple[float, ...] = (10.0, 20.0, 40.0)
-    impls: tuple[str, ...] = tuple(i for i in IMPLEMENTATIONS if i != "usvjax-fused")  # the fused row: --impls
+    # the fused rows: only when --impls names them
+    impls: tuple[str, ...] = tuple(i for i in IMPLEMENTATIONS if not i.startswith("usvjax-fused"))
     dt: float = 0.01
     seed: int = 0
     isolate: str = "implementation"
@@ -70,8 +71,8 @@ class Settings:
     baseline_budget: float | None = 60.0
 
 
-# the sea row: full table only; the fused row: only when --impls names it
-QUICK = Settings(impls=tuple(i for i in IMPLEMENTATIONS if i not in ("usvjax-env", "usvjax-fused")))
+# the sea row: full table only; the fused rows: only when --impls names them
+QUICK = Settings(impls=tuple(i for i in IMPLEMENTATIONS if i != "usvjax-env" and not i.startswith("usvjax-fused")))
 FULL = Settings(
     batches=((1, 60.0), (100, 60.0), (1000, 60.0), (10000, 60.0)),
     scaling_batch=100,
@@ -301,6 +302,13 @@ def format_report(result: dict) -> str:
             "sea-on = usvjax-env: the same engine and path with a constant 0.3 m/s current, 8 m/s wind "
             "with Davenport gusts and JONSWAP waves of sea-state code 2 (benchmarks._usvjax.ENV_NUMBERS)"
         )
+    for b, T in s["batches"]:  # the same sea on the fused engine, when both fused rows ran
+        f, fe = by.get(("usvjax-fused", b, float(T))), by.get(("usvjax-fused-env", b, float(T)))
+        if f and fe:
+            lines.append(
+                f"fused sea-on / usvjax-fused at B = {b}, T = {T:g} s: {fe['rate'] / f['rate']:.3g} "
+                f"({_rate(fe['rate'])} against {_rate(f['rate'])} M/s)"
+            )
     lines += [
         "",
         "every implementation's own rate (M trajectory-steps/s), compile or cache-load s, run peak "

@@ -16,13 +16,24 @@ import numpy as np
 
 from ._problem import BenchProblem
 
-IMPLEMENTATIONS = ("usvjax", "numba-tuned", "numba-plain", "numpy", "diffrax", "usvjax-env", "usvjax-fused")
-ENGINES = ("usvjax", "usvjax_full", "usvjax-env", "usvjax-fused")  # usvjax's own engines (the CLI's process set-up)
+IMPLEMENTATIONS = (
+    "usvjax",
+    "numba-tuned",
+    "numba-plain",
+    "numpy",
+    "diffrax",
+    "usvjax-env",
+    "usvjax-fused",
+    "usvjax-fused-env",
+)
+# usvjax's own engines (the CLI's process set-up)
+ENGINES = ("usvjax", "usvjax_full", "usvjax-env", "usvjax-fused", "usvjax-fused-env")
 _MODULES = {
     "usvjax": "._usvjax",
     "usvjax_full": "._usvjax",
     "usvjax-env": "._usvjax",
     "usvjax-fused": "._fused",
+    "usvjax-fused-env": "._fused",
     "numba-tuned": "._tuned",
     "numba-plain": "._numba",
     "numpy": "._numpy",
@@ -102,7 +113,7 @@ def _runner(name: str, problem: BenchProblem, noise=None):
     if name in ENGINES:
         import jax
 
-        compiled, params, B = mod.compile(problem, full=name == "usvjax_full", env=name == "usvjax-env")
+        compiled, params, B = mod.compile(problem, full=name == "usvjax_full", env=name.endswith("-env"))
         compile_s = time.perf_counter() - t0
 
         def run():

@@ -19,7 +19,7 @@ def main(argv: list[str]) -> int:
     from usvjax.runtime import configure, enable_float64
 
     # the process set-up of the CLI: one host device per core
-    if spec.get("impl") in ("usvjax", "usvjax-env", "usvjax-fused"):
+    if spec.get("impl") in ("usvjax", "usvjax-env", "usvjax-fused", "usvjax-fused-env"):
         os.environ.setdefault("USVJAX_CACHE_DIR", "off")  # compile times are measured
         configure()
     else:  # the baselines are float64 too (diffrax through jax)

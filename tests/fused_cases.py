@@ -71,17 +71,10 @@ def test_invariant_to_blocks_threads_and_order(fused8, rows8):
         np.testing.assert_array_equal(other[c][: len(order)], np.asarray(fused8[c])[order], err_msg=c)
 
 
-def test_baseline_controller_other_vessel_gaussian_disturbance(capsys, monkeypatch):
-    """Another program: the backstepping baseline (its derivatives by ``jax.jvp``) on CyberShip II
-    with a Gaussian disturbance, through ``usvjax.batch.run`` with ``simulation.engine = "fused"``
-    (the config key): it runs on the fused engine (no fallback line) and agrees."""
-    monkeypatch.delenv("USVJAX_FUSED_QUIET", raising=False)
-    over = [
-        'controller.kind="backstepping"',
-        'plant.kind="cybership2"',
-        'disturbance.kind="gaussian"',
-        "simulation.duration=20.0",
-    ]
+def _xla_and_fused(over: list[str], capsys) -> tuple[dict, dict]:
+    """The paper config with ``over``: statistics of its first 4 trajectories through
+    ``usvjax.batch.run`` on the XLA engine and with ``simulation.engine = "fused"`` (the config key,
+    which changes nothing else of the structure); the fused run prints no fallback line."""
     v = cfg.load(cfg.example_path("paper"), over).values
     xla = cfg.build_structure(v)
     assert xla.engine == "xla"
@@ -93,10 +86,55 @@ def test_baseline_controller_other_vessel_gaussian_disturbance(capsys, monkeypat
     capsys.readouterr()
     got, _ = usvjax.batch.run(structure, params, Statistics())
     assert capsys.readouterr().err == ""  # no fallback to XLA
+    return ref, got
+
+
+def test_baseline_controller_other_vessel_gaussian_disturbance(capsys, monkeypatch):
+    """Another program: the backstepping baseline (its derivatives by ``jax.jvp``) on CyberShip II
+    with a Gaussian disturbance, through ``usvjax.batch.run`` with ``simulation.engine = "fused"``
+    (the config key): it runs on the fused engine (no fallback line) and agrees."""
+    monkeypatch.delenv("USVJAX_FUSED_QUIET", raising=False)
+    over = [
+        'controller.kind="backstepping"',
+        'plant.kind="cybership2"',
+        'disturbance.kind="gaussian"',
+        "simulation.duration=20.0",
+    ]
+    ref, got = _xla_and_fused(over, capsys)
     diff = _rel_diff(ref, got)
     worst = max(diff, key=diff.get)
     assert diff[worst] <= REL, (worst, diff[worst])
     assert np.isfinite(got["e_rms"]).all()
+
+
+@pytest.mark.slow  # a kernel of the sea: ~2 min to compile on 2 cores
+def test_sea_runs_fused_and_agrees(capsys, monkeypatch):
+    """The sea (a constant current, a steady wind with Blendermann's coefficients of a traced
+    vessel type, JONSWAP waves of a traced WMO sea-state code: table rows taken by selects, no
+    gather; Box-Muller normals through the polynomial log) runs on the fused engine, no fallback
+    line, and agrees with the XLA engine: the polynomials' last bits, carried 20 s."""
+    monkeypatch.delenv("USVJAX_FUSED_QUIET", raising=False)
+    over = [
+        'current.kind="constant"',
+        "current.speed=0.3",
+        "current.direction=90.0",
+        'wind.kind="constant"',
+        "wind.speed=8.0",
+        "wind.direction=45.0",
+        'waves.kind="jonswap"',
+        "waves.sea_state=2",
+        "simulation.duration=20.0",
+    ]
+    ref, got = _xla_and_fused(over, capsys)
+    # rows off the +-pi heading wrap of eq. (3) (where the law jumps, a last bit can choose another
+    # branch; the 8 m/s wind on the 3 m craft takes one of the four there): ``fused_agreement.py``'s classes
+    off_wrap = (np.asarray(ref["psi_e_max"]) < 3.0) & (np.asarray(got["psi_e_max"]) < 3.0)
+    assert off_wrap.sum() >= 3
+    diff = _rel_diff(
+        {c: np.asarray(a)[off_wrap] for c, a in ref.items()}, {c: np.asarray(a)[off_wrap] for c, a in got.items()}
+    )
+    worst = max(diff, key=diff.get)
+    assert diff[worst] <= 1e-9, (worst, diff[worst])
 
 
 def test_engine_key_hidden_at_default():
@@ -156,6 +194,45 @@ def test_fast_trig_polynomials_within_one_ulp():
             got = _trig.atan2(np.float64(u), np.float64(w))
         want = np.arctan2(u, w)
         assert got == want and np.signbit(got) == np.signbit(want), (u, w, got, want)
+
+
+def test_fast_log_within_one_ulp():
+    """``fast_trig``'s log (fdlibm e_log.c's reduction and polynomial, one form for every f)
+    against the C library's ``math.log`` to 1 ulp: uniforms on (0, 1) as the sea's Box-Muller
+    draws them, numbers across the whole exponent range, subnormals, values near 1 (where
+    e_log.c takes its shorter forms) and near sqrt(2); 0, -0, negatives, inf and NaN exactly."""
+    import math
+
+    import numba
+
+    from usvjax.fused._log import log
+
+    @numba.njit(error_model="numpy")
+    def many(x):
+        out = np.empty_like(x)
+        for i in range(x.size):
+            out[i] = log(x[i])
+        return out
+
+    rng = np.random.default_rng(5)
+    x = np.concatenate(
+        [
+            (rng.integers(0, 2**32, 20000) + 0.5) * 2.0**-32,
+            np.exp(rng.uniform(-708.0, 709.0, 20000)),
+            1.0 + rng.uniform(-(2.0**-20), 2.0**-20, 5000),
+            1.0 + rng.uniform(-0.01, 0.01, 5000),
+            math.sqrt(2.0) * (1.0 + rng.uniform(-1e-6, 1e-6, 2000)),
+            np.array([5e-324, 1e-310, 2.2250738585072014e-308, 0.5, 1.0, 2.0, 1.7976931348623157e308]),
+        ]
+    )
+    got = many(x)
+    want = np.array([math.log(v) for v in x])
+    err = np.abs(got - want) / np.spacing(np.abs(np.where(want == 0.0, 1.0, want)))
+    assert np.max(err) <= 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        special = many(np.array([0.0, -0.0, -1.0, -np.inf, np.inf, np.nan]))
+    assert list(special[:2]) == [-np.inf, -np.inf] and special[4] == np.inf
+    assert np.isnan(special[[2, 3, 5]]).all()
 
 
 def test_user_controller_runs_fused_unchanged(tmp_path, monkeypatch, capsys):

@@ -234,7 +234,7 @@ def test_sea_noise_depends_on_key_and_step_only():
     h3 = jax.tree.map(lambda a: a[0], h3)
     for a, b in zip(jax.tree.leaves(held), jax.tree.leaves(h3)):
         np.testing.assert_array_equal(np.asarray(a)[3], np.asarray(b))
-    assert len({float(x) for x in np.asarray(held.waves)[:, 0]}) == 8  # trajectories differ
+    assert len({float(x) for x in np.asarray(held.waves.y)[:, 0]}) == 8  # trajectories differ
     tau, vc = sea.forces(p, h3, PlantState(0.0, 0.0, 0.3, 1.0, 0.0, 0.0), None, None)
     assert tau.shape == (3,) and vc.shape == (2,)
 

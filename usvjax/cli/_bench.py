@@ -76,9 +76,9 @@ def add_parser(sub) -> None:
         "--impls",
         default=None,
         metavar="NAME,...",
-        help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax,usvjax-env,usvjax-fused (default: all "
-        "but usvjax-fused; usvjax-env = usvjax with current, wind and waves on; usvjax-fused = usvjax's "
-        'closed loop on the fused engine, simulation.engine = "fused")',
+        help="subset of usvjax,numba-tuned,numba-plain,numpy,diffrax,usvjax-env,usvjax-fused,usvjax-fused-env "
+        "(default: all but the fused rows; usvjax-env = usvjax with current, wind and waves on; usvjax-fused = "
+        'usvjax\'s closed loop on the fused engine, simulation.engine = "fused"; usvjax-fused-env: it with the sea on)',
     )
     p.add_argument(
         "--isolate",

@@ -6,7 +6,7 @@ int64 (``jax._src.random.threefry2x32._threefry2x32_lowering``: key schedule wit
 0x1BD11BDA, rotations (13, 15, 26, 6) and (17, 29, 16, 24), 20 rounds; Salmon et al., SC'11).
 
 ``psincos``: the branch-free polynomial sin and cos of ``usvjax.fused._trig`` (<= 1 ulp for
-|x| <= ``_trig.LIMIT``; libm beyond it).
+|x| <= ``_trig.LIMIT``; NaN beyond it); ``plog``: the branch-free log of ``usvjax.fused._log``.
 """
 
 from __future__ import annotations
@@ -18,6 +18,9 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic, register_jitable
 
+from ._bits import f64_as_i64 as _f64_as_i64  # noqa: F401  (the generated kernels import them from here)
+from ._bits import i64_as_f64 as _i64_as_f64  # noqa: F401
+from ._log import log
 from ._trig import LIMIT, atan2, sincos
 
 M32 = 0xFFFFFFFF
@@ -87,26 +90,6 @@ def _u64_to_f(x):
 
 
 @intrinsic
-def _i64_as_f64(typingctx, x):
-    sig = types.float64(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return sig, codegen
-
-
-@intrinsic
-def _f64_as_i64(typingctx, x):
-    sig = types.int64(types.float64)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int64))
-
-    return sig, codegen
-
-
-@intrinsic
 def _sqrt(typingctx, x):
     """IEEE square root (``llvm.sqrt.f64``: NaN below 0; no libm call, so loops vectorise)."""
     sig = types.float64(types.float64)
@@ -170,3 +153,8 @@ def _psincos(x):
 @register_jitable(inline="always")
 def _patan2(y, x):
     return atan2(y, x)
+
+
+@register_jitable(inline="always")
+def _plog(x):
+    return log(x)

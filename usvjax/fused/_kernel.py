@@ -173,7 +173,7 @@ def generate(
         "import numpy as np",
         "import numba as nb",
         "from usvjax.fused._helpers import (_NAN, _INF, _fmax, _fmin, _fsign, _round_away, _idiv, _irem, _f2i,",
-        "    _srl64, _u64_to_f, _i64_as_f64, _f64_as_i64, _threefry2x32, _psincos, _patan2, _sqrt)",
+        "    _srl64, _u64_to_f, _i64_as_f64, _f64_as_i64, _threefry2x32, _psincos, _patan2, _plog, _sqrt)",
         "",
         f"WIDTH = {W}",
         "",
@@ -219,7 +219,7 @@ def helpers_hash() -> str:
     does not follow its imports, so a change of a helper must change the generated source."""
     here = Path(__file__).parent
     h = hashlib.sha256(VERSION.encode())
-    for name in ("_helpers.py", "_trig.py"):
+    for name in ("_helpers.py", "_trig.py", "_log.py", "_bits.py"):
         h.update((here / name).read_bytes())
     return h.hexdigest()[:16]
 

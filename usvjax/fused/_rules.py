@@ -277,6 +277,8 @@ def _add_unary(name: str, fmt: str) -> None:
             raise Unsupported(f"{_name} of {aval.dtype}")
         if self.fast_trig and _name in _POLY:
             return self._sincos(ins, aval, u, 0 if _name == "sin" else 1)
+        if self.fast_trig and _name == "log":  # the polynomial of ``_log``: no libm call in the lane loop
+            return self._elementwise("_plog({})", ins, aval, u)
         return self._elementwise(_fmt, ins, aval, u)
 
     setattr(Elementwise, f"p_{name}", rule)

@@ -53,7 +53,8 @@ DEFAULT_LANES = WIDTH
 class Options:
     """``lanes``: trajectories per block (1 .. ``WIDTH``); ``threads``: Numba threads (None:
     Numba's default, one per core); ``fast_trig`` (default): sin, cos and atan2 by the
-    branch-free polynomials of ``_trig`` (<= 1 ulp; vectorised by LLVM) instead of libm (scalar
+    branch-free polynomials of ``_trig`` and log by that of ``_log`` (<= 1 ulp each; vectorised
+    by LLVM) instead of libm (scalar
     calls, which keep the lane loop from vectorising: about 3x slower). With the polynomials the
     statistics are XLA's to the last bits of each call, carried by the closed loop (6.6e-15 to
     4.8e-10 relative on converged rows of the named studies); with libm they are XLA's bit for bit

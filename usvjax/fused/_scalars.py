@@ -105,7 +105,7 @@ class Base:
     """Source lines of one translated jaxpr: ``pre`` (uniform values) and ``body`` (per lane).
 
     ``hoist``: put uniform values into ``pre`` (else everything goes to ``body``).
-    ``fast_trig``: sin/cos/atan2 by the polynomials of ``_trig`` instead of libm.
+    ``fast_trig``: sin/cos/atan2 by the polynomials of ``_trig``, log by ``_log``, instead of libm.
     """
 
     def __init__(self, hoist: bool = True, fast_trig: bool = False, prefix: str = "v"):

@@ -15,7 +15,7 @@ once per step.
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, NamedTuple
+from typing import Annotated, Any, NamedTuple, cast
 
 import jax.numpy as jnp
 
@@ -40,14 +40,24 @@ class CurrentParams(NamedTuple):
     direction_time: Annotated[float, _s(positive_finite, "s", "gauss_markov: time constant of the direction")] = 600.0
 
 
+class CurrentState(NamedTuple):
+    """A current's memory: (speed [m/s], direction [deg]) (2,) and the numbers of its kind that
+    stay fixed over a run, computed once at t = 0 (``_Current.coefficients``)."""
+
+    x: jnp.ndarray
+    c: Any
+
+
 def init(kind: str, p: CurrentParams, n0, n1, dtype):
     """Memory (speed, direction [deg]) at t = 0 from two standard normals."""
-    return SEA_COMPONENTS["current"].kind(kind)().init(p, (n0, n1), None, 0.0, dtype)
+    return SEA_COMPONENTS["current"].kind(kind)().init(p, (n0, n1), None, 0.0, dtype).x
 
 
 def step(kind: str, p: CurrentParams, state, n0, n1, dt):
     """``(velocity (2,) earth frame [m/s] held over the step, new memory)``."""
-    return SEA_COMPONENTS["current"].kind(kind)().step(p, state, (n0, n1), dt)
+    comp = cast("_Current", SEA_COMPONENTS["current"].kind(kind)())
+    vc, new = comp.step(p, CurrentState(state, comp.coefficients(p, dt)), (n0, n1), dt)
+    return vc, new.x
 
 
 def _velocity(speed, direction):
@@ -57,13 +67,22 @@ def _velocity(speed, direction):
 
 
 class _Current(SeaComponent):
-    """An ocean current kind: memory (speed [m/s], direction [deg]) (2,), held value its
-    earth-frame velocity (2,) [m/s] (or None), no force (it enters through nu_r)."""
+    """An ocean current kind: memory a ``CurrentState`` (speed [m/s], direction [deg]) (2,) and
+    the kind's fixed numbers; held value its earth-frame velocity (2,) [m/s] (or None), no force
+    (it enters through nu_r)."""
 
     section = "current"
 
-    def init(self, params, n, key, dt, dtype):
+    def coefficients(self, params, dt) -> Any:
+        """The numbers that do not change over a run at step ``dt`` [s] (none)."""
+        return ()
+
+    def memory(self, params, n, dtype):
+        """(speed, direction) at t = 0 from the section's two standard normals ``n``."""
         return jnp.zeros((2,), dtype)
+
+    def init(self, params, n, key, dt, dtype):
+        return CurrentState(self.memory(params, n, dtype), self.coefficients(params, dt))
 
 
 @register_sea_component
@@ -82,8 +101,11 @@ class ConstantCurrent(_Current):
 
     name = "constant"
 
+    def coefficients(self, params, dt):
+        return _velocity(params.speed, params.direction)  # computed once: nothing of it changes
+
     def step(self, params, state, n, dt):
-        return _velocity(params.speed, params.direction), state
+        return state.c, state
 
 
 @register_sea_component
@@ -98,20 +120,25 @@ class GaussMarkovCurrent(_Current):
     name = "gauss_markov"
     uses_noise = True
 
-    def init(self, params, n, key, dt, dtype):
+    def coefficients(self, params, dt):
+        """(phi_V, sigma_V sqrt(1 - phi_V^2), phi_beta, sigma_beta sqrt(1 - phi_beta^2))."""
+        p = params
+        a = jnp.exp(-dt / p.speed_time)
+        b = jnp.exp(-dt / p.direction_time)
+        return a, p.speed_std * jnp.sqrt(1.0 - a * a), b, p.direction_std * jnp.sqrt(1.0 - b * b)
+
+    def memory(self, params, n, dtype):
         p, (n0, n1) = params, n
         v = jnp.clip(p.speed + p.speed_std * n0, p.speed_min, p.speed_max)
         return jnp.stack([v, p.direction + p.direction_std * n1]).astype(dtype)
 
     def step(self, params, state, n, dt):
-        p, (n0, n1) = params, n
-        speed, direction = state[0], state[1]
-        a = jnp.exp(-dt / p.speed_time)
-        b = jnp.exp(-dt / p.direction_time)
-        v = p.speed + a * (speed - p.speed) + p.speed_std * jnp.sqrt(1.0 - a * a) * n0
-        d = p.direction + b * (direction - p.direction) + p.direction_std * jnp.sqrt(1.0 - b * b) * n1
-        new = jnp.stack([jnp.clip(v, p.speed_min, p.speed_max), d]).astype(state.dtype)
-        return _velocity(speed, direction), new
+        p, (n0, n1), (a, ga, b, gb) = params, n, state.c
+        speed, direction = state.x[0], state.x[1]
+        v = p.speed + a * (speed - p.speed) + ga * n0
+        d = p.direction + b * (direction - p.direction) + gb * n1
+        new = jnp.stack([jnp.clip(v, p.speed_min, p.speed_max), d]).astype(state.x.dtype)
+        return _velocity(speed, direction), state._replace(x=new)
 
 
 KINDS: tuple[str, ...] = SEA_COMPONENTS["current"].kinds()

@@ -17,6 +17,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
+import jax.numpy as jnp
+import numpy as np
+
 from ._forcing import Forcing, Registry
 
 
@@ -92,3 +95,15 @@ def register_sea_component(cls: C) -> C:
         raise TypeError(f"sea component {cls.__name__} needs section one of {list(SEA_COMPONENTS)}, got {section!r}")
     SEA_COMPONENTS[section].register(cls)
     return cls
+
+
+def table_row(table, index, dtype):
+    """Row ``index`` (traced, a whole number; clipped to the table) of a constant ``table``, as
+    ``jnp.take(table, clip(index), axis=0)`` gives it, bit for bit, but by a chain of selects: no
+    ``gather`` in the program (which the fused engine does not translate)."""
+    t = np.asarray(table)
+    i = jnp.clip(jnp.asarray(index, jnp.int32), 0, len(t) - 1)
+    row = jnp.asarray(t[0], dtype)
+    for j in range(1, len(t)):
+        row = jnp.where(i == j, jnp.asarray(t[j], dtype), row)
+    return row

@@ -34,16 +34,19 @@ class SeaParams(NamedTuple):
 
 
 class SeaState(NamedTuple):
-    """The sea's memory: current (speed, direction), wave filter (x, x'), gust harmonics."""
+    """The sea's memory, one per section: the current's (speed, direction), the wave filter's
+    (x, x') and the wind's gust harmonics, each with the section's numbers that stay fixed over
+    the run (computed once at t = 0)."""
 
-    current: jnp.ndarray
-    waves: jnp.ndarray
-    gusts: Any
+    current: Any
+    waves: Any
+    wind: Any
 
 
 class SeaHeld(NamedTuple):
-    """Values held over one step: current velocity (2,) [m/s] earth frame (or None), wind speed
-    [m/s] (mean + gust), wave filter outputs (y, y_q) (2,) [m]."""
+    """Values held over one step: current velocity (2,) [m/s] earth frame (or None), the wind
+    speed [m/s] (mean + gust, ``WindHeld``), the wave filter outputs (y, y_q) (2,) [m]
+    (``WaveHeld``), each section's with its fixed numbers."""
 
     current: Any
     wind: Any
@@ -87,17 +90,18 @@ class Sea(Environment):
         c = self.components()
         cur = c["current"].init(params.current, _slots(n, "current"), key, self.dt, dtype)
         wav = c["waves"].init(params.waves, _slots(n, "waves"), key, self.dt, dtype)
-        gusts = c["wind"].init(params.wind, _slots(n, "wind"), key, self.dt, dtype)
-        return SeaState(cur, wav, gusts)
+        wind = c["wind"].init(params.wind, _slots(n, "wind"), key, self.dt, dtype)
+        return SeaState(cur, wav, wind)
 
     def step(self, params: SeaParams, state: SeaState, key, k, t, dt) -> tuple[SeaHeld, SeaState]:
         c = self.components()
         noisy = any(comp.uses_noise for comp in c.values())
-        n = step_normals(key, k, 4, state.waves.dtype) if noisy else jnp.zeros((4,), state.waves.dtype)
+        dtype = state.current.x.dtype
+        n = step_normals(key, k, 4, dtype) if noisy else jnp.zeros((4,), dtype)
         vc, cur = c["current"].step(params.current, state.current, _slots(n, "current"), dt)
-        wind, gusts = c["wind"].step(params.wind, state.gusts, _slots(n, "wind"), dt)
+        wind, wnd = c["wind"].step(params.wind, state.wind, _slots(n, "wind"), dt)
         waves, wav = c["waves"].step(params.waves, state.waves, _slots(n, "waves"), dt)
-        return SeaHeld(vc, wind, waves), SeaState(cur, wav, gusts)
+        return SeaHeld(vc, wind, waves), SeaState(cur, wav, wnd)
 
     def forces(self, params: SeaParams, held: SeaHeld, plant, cos_psi, sin_psi):
         c = jnp.cos(plant.psi) if cos_psi is None else cos_psi

@@ -61,13 +61,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, NamedTuple, cast
+from typing import Annotated, Any, NamedTuple, cast
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..fields import finite, non_negative_finite, positive_finite, spec
-from ._environment import SEA_COMPONENTS, SeaComponent, register_sea_component
+from ._environment import SEA_COMPONENTS, SeaComponent, register_sea_component, table_row
 
 G, RHO = 9.81, 1025.0
 
@@ -138,8 +139,7 @@ def spectrum(hs, tp, gamma, omega):
 
 def sea(kind: str, p: WaveParams):
     """(H_s, w_p, lambda, K_w) of the sea state: from the table when ``sea_state`` >= 0."""
-    table = jnp.asarray(SEA_STATES, jnp.result_type(p.hs))
-    row = jnp.take(table, jnp.clip(jnp.asarray(p.sea_state, jnp.int32), 0, len(SEA_STATES) - 1), axis=0)
+    row = table_row(SEA_STATES, p.sea_state, jnp.result_type(p.hs))
     use = p.sea_state >= 0
     hs, tp = jnp.where(use, row[0], p.hs), jnp.where(use, row[1], p.tp)
     gamma = cast("_Waves", SEA_COMPONENTS["waves"].kind(kind)()).peak_enhancement(p, hs, tp)
@@ -168,35 +168,86 @@ def transition(w0, lam, dt):
     return phi, (l11, l21, l22), (p1, p2)
 
 
+class WaveCoefficients(NamedTuple):
+    """The numbers of the wave filter and of the force that stay fixed over a run, computed once
+    at t = 0 (``coefficients``) instead of at every step and RK4 stage: w_0, K_w, the transition
+    Phi (2x2) and its noise factor (l11, l21, l22), (cos, sin) of the wave direction, and the
+    force gains m11 w_p^2, m22 w_p^2, m22 w_p^2 k_p L^2 / 12 and R^2 rho g / 2."""
+
+    w0: jnp.ndarray
+    kw: jnp.ndarray
+    phi: jnp.ndarray
+    chol: tuple
+    cb: jnp.ndarray
+    sb: jnp.ndarray
+    surge: jnp.ndarray
+    sway: jnp.ndarray
+    yaw: jnp.ndarray
+    drift: Any
+
+
+class WaveState(NamedTuple):
+    """A wave spectrum's memory: the filter state (x, x') (2,) and its fixed ``WaveCoefficients``."""
+
+    x: jnp.ndarray
+    c: WaveCoefficients
+
+
+class WaveHeld(NamedTuple):
+    """Held over a step: the filter outputs (y, y_q) (2,) [m] and the ``WaveCoefficients``."""
+
+    y: jnp.ndarray
+    c: WaveCoefficients
+
+
+def coefficients(kind: str, p: WaveParams, dt) -> WaveCoefficients:
+    """The run's ``WaveCoefficients`` of ``kind`` at step ``dt`` [s]; every number as ``step`` and
+    ``forces`` compute it (the same operations in the same order)."""
+    _, w0, lam, kw = sea(kind, p)
+    phi, chol, _ = transition(w0, lam, dt)
+    beta = jnp.deg2rad(p.direction)
+    w2 = w0 * w0
+    k = w2 / G
+    surge, sway = p.mass_surge * w2, p.mass_sway * w2
+    yaw = sway * (k * p.length**2 / 12.0)
+    drift = 0.5 * p.drift_coefficient * RHO * G
+    return WaveCoefficients(w0, kw, phi, chol, jnp.cos(beta), jnp.sin(beta), surge, sway, yaw, drift)
+
+
 def init(kind: str, p: WaveParams, n0, n1, dt, dtype):
     """The filter state (x, x') at t = 0, drawn from its stationary law (zeros without waves)."""
-    return SEA_COMPONENTS["waves"].kind(kind)().init(p, (n0, n1), None, dt, dtype)
+    return SEA_COMPONENTS["waves"].kind(kind)().init(p, (n0, n1), None, dt, dtype).x
+
+
+def advance(c: WaveCoefficients, x, n0, n1):
+    """``((y, y_q) held over the step [m], the filter state one step on)`` from two normals."""
+    l11, l21, l22 = c.chol
+    held = jnp.stack([c.kw * x[1], c.kw * c.w0 * x[0]])
+    new = c.phi @ x + jnp.stack([l11 * n0, l21 * n0 + l22 * n1])
+    return held, new.astype(x.dtype)
 
 
 def step(kind: str, p: WaveParams, x, n0, n1, dt):
     """``((y, y_q) held over the step [m], the filter state one step on)``."""
-    _, w0, lam, kw = sea(kind, p)
-    phi, (l11, l21, l22), _ = transition(w0, lam, dt)
-    held = jnp.stack([kw * x[1], kw * w0 * x[0]])
-    new = phi @ x + jnp.stack([l11 * n0, l21 * n0 + l22 * n1])
-    return held, new.astype(x.dtype)
+    return advance(coefficients(kind, p, dt), x, n0, n1)
+
+
+def force(c: WaveCoefficients, p: WaveParams, y2, cos_psi, sin_psi):
+    """First-order plus drift force and moment in the body frame (3 components) [N, N, N m] at
+    the held outputs ``y2`` = (y, y_q), with the run's coefficients ``c``."""
+    cc = c.cb * cos_psi + c.sb * sin_psi  # cos(beta - psi)
+    sc = c.sb * cos_psi - c.cb * sin_psi  # sin(beta - psi)
+    y, yq = y2[0], y2[1]
+    drift = c.drift * (y * y + yq * yq)
+    x = c.surge * y * cc + drift * p.beam * cc
+    yy = c.sway * y * sc + drift * p.length * sc
+    n = c.yaw * yq * sc * cc
+    return x, yy, n
 
 
 def forces(kind: str, p: WaveParams, held, cos_psi, sin_psi):
     """First-order plus drift force and moment in the body frame (3 components) [N, N, N m]."""
-    _, w0, _, _ = sea(kind, p)
-    beta = jnp.deg2rad(p.direction)
-    cb, sb = jnp.cos(beta), jnp.sin(beta)
-    cc = cb * cos_psi + sb * sin_psi  # cos(beta - psi)
-    sc = sb * cos_psi - cb * sin_psi  # sin(beta - psi)
-    y, yq = held[0], held[1]
-    w2 = w0 * w0
-    k = w2 / G
-    drift = 0.5 * p.drift_coefficient * RHO * G * (y * y + yq * yq)
-    x = p.mass_surge * w2 * y * cc + drift * p.beam * cc
-    yy = p.mass_sway * w2 * y * sc + drift * p.length * sc
-    n = p.mass_sway * w2 * (k * p.length**2 / 12.0) * yq * sc * cc
-    return x, yy, n
+    return force(coefficients(kind, p, 0.0), p, held, cos_psi, sin_psi)
 
 
 class _Waves(SeaComponent):
@@ -229,13 +280,16 @@ class _Spectrum(_Waves):
     def init(self, params, n, key, dt, dtype):
         _, w0, lam, _ = sea(self.name, params)
         _, _, (p1, p2) = transition(w0, lam, dt)
-        return jnp.stack([jnp.sqrt(p1) * n[0], jnp.sqrt(p2) * n[1]]).astype(dtype)
+        x = jnp.stack([jnp.sqrt(p1) * n[0], jnp.sqrt(p2) * n[1]]).astype(dtype)
+        c = jax.tree.map(jnp.asarray, coefficients(self.name, params, dt))
+        return WaveState(x, c)
 
     def step(self, params, state, n, dt):
-        return step(self.name, params, state, n[0], n[1], dt)
+        y2, x = advance(state.c, state.x, n[0], n[1])
+        return WaveHeld(y2, state.c), WaveState(x, state.c)
 
     def forces(self, params, held, plant, cos_psi, sin_psi):
-        return forces(self.name, params, held, cos_psi, sin_psi)
+        return force(held.c, params, held.y, cos_psi, sin_psi)
 
 
 @register_sea_component

@@ -37,13 +37,13 @@ an exact rotation per step.
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, NamedTuple
+from typing import Annotated, Any, NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
 
 from ..fields import finite, non_negative_finite, positive_finite, spec
-from ._environment import SEA_COMPONENTS, SeaComponent, register_sea_component
+from ._environment import SEA_COMPONENTS, SeaComponent, register_sea_component, table_row
 from ._sea_noise import TAG_INIT, uniforms
 
 N_GUST = 32
@@ -144,9 +144,14 @@ def gust_step(g: GustState):
     return u, g._replace(zc=g.zc * g.rc - g.zs * g.rs, zs=g.zc * g.rs + g.zs * g.rc)
 
 
+def _row(p: WindParams, dtype):
+    """Blendermann's row of the vessel type: (C_Dt, C_Dl,AF bow, C_Dl,AF stern, delta)."""
+    return table_row(BLENDERMANN[:, :4], jnp.asarray(p.vessel_type, jnp.int32) - 1, dtype)
+
+
 def coefficients(p: WindParams, gamma):
     """Blendermann's C_X, C_Y, C_N at angles of attack ``gamma`` [rad] (in [-pi, pi])."""
-    row = jnp.take(jnp.asarray(BLENDERMANN, jnp.result_type(gamma)), jnp.asarray(p.vessel_type, jnp.int32) - 1, axis=0)
+    row = _row(p, jnp.result_type(gamma))
     cdt, bow, stern, delta = row[0], row[1], row[2], row[3]
     cdl_af = jnp.where(jnp.abs(gamma) <= 0.5 * jnp.pi, bow, stern)
     cdl = cdl_af * p.frontal_area / p.lateral_area
@@ -157,51 +162,104 @@ def coefficients(p: WindParams, gamma):
     return cx, cy, cn
 
 
+class WindCoefficients(NamedTuple):
+    """The wind's numbers that stay fixed over a run, computed once at t = 0
+    (``wind_coefficients``) instead of at every RK4 stage: (cos, sin) of the wind direction,
+    Blendermann's C_Dt, C_Dl,AF at the bow and the stern, the factors delta/2 (1 - C_Dl / C_Dt)
+    of den for each, and s_L / L_oa."""
+
+    cb: jnp.ndarray
+    sb: jnp.ndarray
+    cdt: jnp.ndarray
+    bow: jnp.ndarray
+    stern: jnp.ndarray
+    k_bow: jnp.ndarray
+    k_stern: jnp.ndarray
+    cn0: jnp.ndarray
+
+
+def wind_coefficients(p: WindParams, dtype) -> WindCoefficients:
+    """The run's ``WindCoefficients`` (the operations ``coefficients`` does, in its order)."""
+    row = _row(p, dtype)
+    cdt, bow, stern, delta = row[0], row[1], row[2], row[3]
+
+    def k(cdl_af):
+        cdl = cdl_af * p.frontal_area / p.lateral_area
+        return 0.5 * delta * (1.0 - cdl / cdt)
+
+    beta = jnp.deg2rad(p.direction)
+    cn0 = jnp.asarray(p.lateral_centroid / p.length, dtype)
+    return WindCoefficients(jnp.cos(beta), jnp.sin(beta), cdt, bow, stern, k(bow), k(stern), cn0)
+
+
 def relative_coefficients(p: WindParams, urw, vrw, vrw2):
     """Blendermann's C_X, C_Y, C_N at the relative wind (u_rw, v_rw), V_rw^2 = ``vrw2``: the same
     law as ``coefficients(p, -atan2(v_rw, u_rw))`` with cos(gamma) = u_rw / V_rw and
     sin(gamma) = -v_rw / V_rw (no wind: gamma = 0) instead of three trigonometric functions of
     gamma; only |gamma| = atan2(|v_rw|, u_rw) is computed (the bow/stern choice and C_N), so
     every branch is decided as there. Equal to ``coefficients`` to a few ulp."""
-    row = jnp.take(jnp.asarray(BLENDERMANN, jnp.result_type(urw)), jnp.asarray(p.vessel_type, jnp.int32) - 1, axis=0)
-    cdt, bow, stern, delta = row[0], row[1], row[2], row[3]
+    return _relative(wind_coefficients(p, jnp.result_type(urw)), urw, vrw, vrw2)
+
+
+def _relative(c: WindCoefficients, urw, vrw, vrw2):
+    """``relative_coefficients`` with the run's coefficients ``c``."""
     abs_gamma = jnp.arctan2(jnp.abs(vrw), urw)
     still = vrw2 == 0.0
     vr = jnp.sqrt(jnp.where(still, 1.0, vrw2))
     cos_g = jnp.where(still, 1.0, urw / vr)
     sin_g = jnp.where(still, 0.0, -vrw / vr)
-    cdl_af = jnp.where(abs_gamma <= 0.5 * jnp.pi, bow, stern)
-    cdl = cdl_af * p.frontal_area / p.lateral_area
+    bow = abs_gamma <= 0.5 * jnp.pi
+    cdl_af = jnp.where(bow, c.bow, c.stern)
     sin2 = 2.0 * sin_g * cos_g  # sin(2 gamma)
-    den = 1.0 - 0.5 * delta * (1.0 - cdl / cdt) * sin2 * sin2
+    den = 1.0 - jnp.where(bow, c.k_bow, c.k_stern) * sin2 * sin2
     cx = -cdl_af * cos_g / den
-    cy = cdt * sin_g / den
-    cn = (p.lateral_centroid / p.length - 0.18 * (abs_gamma - 0.5 * jnp.pi)) * cy
+    cy = c.cdt * sin_g / den
+    cn = (c.cn0 - 0.18 * (abs_gamma - 0.5 * jnp.pi)) * cy
     return cx, cy, cn
 
 
 def forces(p: WindParams, wind_speed, u, v, cos_psi, sin_psi):
     """Body-frame wind force and moment (3 components) [N, N, N m] at wind speed ``wind_speed``."""
-    beta = jnp.deg2rad(p.direction)
-    cb, sb = jnp.cos(beta), jnp.sin(beta)
-    uw = wind_speed * (cb * cos_psi + sb * sin_psi)  # V_w cos(beta - psi)
-    vw = wind_speed * (sb * cos_psi - cb * sin_psi)  # V_w sin(beta - psi)
+    return force(wind_coefficients(p, jnp.result_type(u, wind_speed)), p, wind_speed, u, v, cos_psi, sin_psi)
+
+
+def force(c: WindCoefficients, p: WindParams, wind_speed, u, v, cos_psi, sin_psi):
+    """``forces`` with the run's coefficients ``c``."""
+    uw = wind_speed * (c.cb * cos_psi + c.sb * sin_psi)  # V_w cos(beta - psi)
+    vw = wind_speed * (c.sb * cos_psi - c.cb * sin_psi)  # V_w sin(beta - psi)
     urw, vrw = u - uw, v - vw
     vrw2 = urw * urw + vrw * vrw
     q = 0.5 * AIR_DENSITY * vrw2
-    cx, cy, cn = relative_coefficients(p, urw, vrw, vrw2)
+    cx, cy, cn = _relative(c, urw, vrw, vrw2)
     return q * cx * p.frontal_area, q * cy * p.lateral_area, q * cn * p.lateral_area * p.length
 
 
+class WindState(NamedTuple):
+    """A wind's memory: its fixed ``WindCoefficients`` and the gust harmonics (``()``: none)."""
+
+    c: WindCoefficients
+    gusts: Any
+
+
+class WindHeld(NamedTuple):
+    """Held over a step: the wind speed [m/s] (mean + gust) and the ``WindCoefficients``."""
+
+    speed: Any
+    c: WindCoefficients
+
+
 class _Wind(SeaComponent):
-    """A wind kind: held value the wind speed [m/s] over the step (or None); force and moment
-    from Blendermann's coefficients (``forces``) at the relative wind over ground."""
+    """A wind kind: memory a ``WindState``, held value a ``WindHeld`` (or None); force and moment
+    from Blendermann's coefficients (``force``) at the relative wind over ground."""
 
     section = "wind"
 
+    def init(self, params, n, key, dt, dtype):
+        return WindState(wind_coefficients(params, dtype), ())
+
     def forces(self, params, held, plant, cos_psi, sin_psi):
         # the air moves independently of the water: relative wind from the velocity over ground
-        return forces(params, held, plant.u, plant.v, cos_psi, sin_psi)
+        return force(held.c, params, held.speed, plant.u, plant.v, cos_psi, sin_psi)
 
 
 @register_sea_component
@@ -210,6 +268,9 @@ class NoWind(_Wind):
 
     name = "none"
     active = False
+
+    def init(self, params, n, key, dt, dtype):
+        return ()
 
     def forces(self, params, held, plant, cos_psi, sin_psi):
         return None
@@ -224,7 +285,7 @@ class ConstantWind(_Wind):
     name = "constant"
 
     def step(self, params, state, n, dt):
-        return params.speed, state
+        return WindHeld(params.speed, state.c), state
 
 
 @register_sea_component
@@ -239,11 +300,11 @@ class GustWind(_Wind):
 
     def init(self, params, n, key, dt, dtype):
         u = uniforms(key, TAG_INIT, jnp.arange(1, 3, dtype=jnp.int32), N_GUST, dtype)
-        return gust_init(params, u[0], u[1], dt, dtype)
+        return WindState(wind_coefficients(params, dtype), gust_init(params, u[0], u[1], dt, dtype))
 
     def step(self, params, state, n, dt):
-        ug, gusts = gust_step(state)
-        return params.speed + ug, gusts
+        ug, gusts = gust_step(state.gusts)
+        return WindHeld(params.speed + ug, state.c), state._replace(gusts=gusts)
 
 
 KINDS: tuple[str, ...] = SEA_COMPONENTS["wind"].kinds()
