@@ -287,8 +287,10 @@ def test_sea_component_numbers_depend_only_on_key_and_step(section, kind):
     for h_a, h_b in zip(alone, among, strict=True):
         a, b = h_a[index], h_b[index]
         assert (a is None) == (b is None)
-        if a is not None:
-            np.testing.assert_array_equal(a, b)
+        if a is not None:  # a section's held values: an array or a NamedTuple of them (with its fixed numbers)
+            assert jax.tree.structure(a) == jax.tree.structure(b)
+            for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+                np.testing.assert_array_equal(x, y)
     for a, b in zip(jax.tree.leaves(batch3), jax.tree.leaves(batch1), strict=True):
         np.testing.assert_array_equal(a[1], b[0])  # key KEY's first step in a batch of 3 and of 1
 
