@@ -1,12 +1,15 @@
 """``run``: a batch through the fused engine (same arguments and outputs as ``usvjax.batch.run``).
 
 The engine's own functions are traced for ONE trajectory (``jax.make_jaxpr``, params and state
-as flat leaves): ``init`` with the observer's ``init``; one step of ``simulate``'s scan (the
-step's noise drawn by ``draw_noise`` for that step alone: row k depends on (key, k) only, so it
-equals the block draw of the XLA engine), the divergence check and the observer's ``update``;
-the final sample and ``finalize``. ``_translate`` turns them into scalar source, ``_kernel``
-compiles it with the time loop inside. Nothing of the model, controller or statistics is
-written here.
+as flat leaves): one step of ``simulate``'s scan (the step's noise drawn by ``draw_noise`` for
+that step alone: row k depends on (key, k) only, so it equals the block draw of the XLA engine),
+the divergence check and the observer's ``update``; the final sample and ``finalize``.
+``_translate`` turns them into scalar source, ``_kernel`` compiles it with the time loop inside.
+The state at t = 0 (``init`` with the observer's ``init``) is computed by XLA, once per row
+(``jax.vmap`` of the same function, the XLA engine's numbers), and read by the kernel as further
+per-row inputs: it runs once and holds the largest straight-line code (the sea's gust
+harmonics: 32 Threefry blocks and 64 sin/cos per trajectory), which the kernel need not compile.
+Nothing of the model, controller or statistics is written here.
 """
 
 from __future__ import annotations
@@ -134,6 +137,8 @@ class Program:
     """A compiled fused program: the kernel, the column layouts and what it was built from."""
 
     kernel: Any
+    init: Any
+    """``init(*params_leaves)``: the carry's leaves at t = 0 for every row (XLA, jitted)."""
     pcols: list
     ucols: list
     shared: tuple[bool, ...] | None
@@ -157,13 +162,16 @@ def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: boo
     pl = jax.tree.leaves(ptree)
     cl = jax.tree.leaves(carry0)
     k = jax.ShapeDtypeStruct((), jnp.int32)
-    ji = _dce(jax.make_jaxpr(f_init)(*pl))
-    js = _dce(jax.make_jaxpr(f_step)(*pl, *cl, k))
-    jf = _dce(jax.make_jaxpr(f_final)(*pl, *cl, k))
+    n_p, n_c = len(pl), len(cl)
+    # the kernel's inputs: the params' leaves, then the carry at t = 0 (from XLA, ``init`` below),
+    # which its init copies into the state; step and final ignore those extra inputs
+    ji = _dce(jax.make_jaxpr(lambda *a: list(a[n_p:]))(*pl, *cl))
+    js = _dce(jax.make_jaxpr(lambda *a: f_step(*a[:n_p], *a[n_p + n_c :]))(*pl, *cl, *cl, k))
+    jf = _dce(jax.make_jaxpr(lambda *a: f_final(*a[:n_p], *a[n_p + n_c :]))(*pl, *cl, *cl, k))
     outs = [v.aval for v in jf.jaxpr.outvars]
-    flags = shared if shared is not None else (False,) * len(pl)
-    pcols, npf, npi = layout([a for a, f in zip(pl, flags, strict=True) if not f])
-    ucols, nuf, nui = layout([a for a, f in zip(pl, flags, strict=True) if f])
+    flags = (shared if shared is not None else (False,) * n_p) + (False,) * n_c
+    pcols, npf, npi = layout([a for a, f in zip(pl + cl, flags, strict=True) if not f])
+    ucols, nuf, nui = layout([a for a, f in zip(pl + cl, flags, strict=True) if f])
     ccols, ncf, nci = layout(cl)
     rcols, nrf, nri = layout(outs)
     for a in list(pl) + list(cl) + outs:
@@ -171,7 +179,7 @@ def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: boo
             np.issubdtype(a.dtype, np.integer) or np.dtype(a.dtype) == np.bool_
         ):
             raise Unsupported(f"dtype {a.dtype}")
-    src = generate(ji, js, jf, pcols, ccols, rcols, (npf, npi, ncf, nci), WIDTH, fast_trig, ucols=ucols, shared=shared)
+    src = generate(ji, js, jf, pcols, ccols, rcols, (npf, npi, ncf, nci), WIDTH, fast_trig, ucols=ucols, shared=flags)
     try:
         import numba  # noqa: F401
     except ImportError:
@@ -179,6 +187,7 @@ def _program(structure: Structure, observer: Observer, ptree_key, fast_trig: boo
     mod = load(src.text)
     return Program(
         mod.kernel,
+        jax.jit(jax.vmap(f_init)),
         pcols,
         ucols,
         shared,
@@ -242,7 +251,8 @@ def run_fused(
     B = batch_size(params)
     leaves = jax.tree.leaves(params)
     flags = prog.shared if prog.shared is not None else (False,) * len(leaves)
-    PF, PI = _pack(prog.pcols, [x for x, f in zip(leaves, flags, strict=True) if not f], prog.npf, prog.npi, B)
+    carry0 = [np.asarray(x) for x in prog.init(*leaves)]  # the state at t = 0, by XLA
+    PF, PI = _pack(prog.pcols, [x for x, f in zip(leaves, flags, strict=True) if not f] + carry0, prog.npf, prog.npi, B)
     UF, UI = _pack(prog.ucols, [x[:1] for x, f in zip(leaves, flags, strict=True) if f], prog.nuf, prog.nui, 1)
     RF = np.empty((prog.nrf, B), np.float64)
     RI = np.zeros((prog.nri, B), np.int64)
