@@ -35,6 +35,8 @@ ONE_OFF = {
     "fused engine against XLA over the named studies on 2026-12-24, once",
     "fused_ablations.py": "a Numba compile of ~35 s per ablation, and its results are wrong by design; it "
     "measured where the fused kernel's time goes on 2026-12-24, once",
+    "fused_fission.py": "two Numba compiles of ~35-60 s; it measured the fused kernel with its step's lane loop "
+    "split per RK4 stage against the kernel as generated on 2026-12-25, once",
     "sea_parts.py": "the fused kernels of the sea compile for 1-9 minutes each; it measured what each sea "
     "section costs in both engines on 2026-12-25, once",
 }

@@ -4,16 +4,18 @@ The bench problem (``benchmarks/_usvjax.py``: the paper's closed loop, TrackingE
 ``usvjax.fused.run_fused`` with its defaults; before Numba compiles it, the generated module's
 source is edited: ``nohash`` replaces each Threefry-2x32 call by one multiply, ``notrig`` each
 polynomial sin/cos and atan2 by one operation, ``both`` does both, ``nouniform`` computes the
-step's uniform prelude (time, reference: once per block and step) at the first step only, ``none``
-nothing. The results
-are WRONG except for ``none``: only the rates mean something (best of 3, B trajectories x T s;
+step's uniform prelude (time, reference: once per block and step) at the first step only, ``fma``
+lets LLVM contract multiplies and adds into FMA instructions (Numba's ``fastmath={"contract"}``: the
+arithmetic itself changes, last bits), ``none`` nothing. The results are WRONG except for ``none``
+(and last bits of ``fma``): only the rates mean something (best of 3, B trajectories x T s;
 its own compile cache under the temp folder, one per ablation).
 
-    PYTHONPATH=. python benchmarks/probes/fused_ablations.py none|nohash|notrig|both|nouniform [B] [T]
+    PYTHONPATH=. python benchmarks/probes/fused_ablations.py none|nohash|notrig|both|nouniform|fma [B] [T]
 
 One-off measurement: run 2026-12-24 23:25 UTC, idle (the table in docs/explanation/fused-engine.md,
 "Where the time goes"; benchmarks/results/issue23-2026-12-24-fused-ablations.txt; ``nouniform``
-2026-12-25: benchmarks/results/issue23-2026-12-25-xla-shared.txt); not smoke-tested
+2026-12-25: benchmarks/results/issue23-2026-12-25-xla-shared.txt; ``fma`` 2026-12-25:
+benchmarks/results/issue23-2026-12-25c-levers.txt); not smoke-tested
 (tests/test_bench_probes.py): a Numba compile of ~35 s per ablation.
 """
 
@@ -59,6 +61,10 @@ def ablate(text: str) -> str:
     """The generated source with the chosen parts replaced by one operation each."""
     if ABLATION == "nouniform":
         return _first_step_only(text)
+    if ABLATION == "fma":
+        head = "@nb.njit(cache=True, error_model='numpy', nogil=True)"
+        assert head in text
+        return text.replace(head, head[:-1] + ", fastmath={'contract'})")
     if ABLATION in ("nohash", "both"):
         text = THREEFRY.sub(r"((\3 * 2654435761 + \4) & 4294967295, (\3 ^ \1) & 4294967295)", text)
     if ABLATION in ("notrig", "both"):
