@@ -37,6 +37,8 @@ ONE_OFF = {
     "measured where the fused kernel's time goes on 2026-12-24, once",
     "fused_fission.py": "two Numba compiles of ~35-60 s; it measured the fused kernel with its step's lane loop "
     "split per RK4 stage against the kernel as generated on 2026-12-25, once",
+    "noise_draw.py": "three XLA compiles of the bench problem and nothing to check; it measured what the engine's "
+    "Threefry draw costs the XLA engine on 2026-12-25, once",
     "sea_parts.py": "the fused kernels of the sea compile for 1-9 minutes each; it measured what each sea "
     "section costs in both engines on 2026-12-25, once",
 }
