@@ -20,6 +20,19 @@ def best_of(fn, reps: int = 5, min_time: float = 0.0):
     return best, cpu, out
 
 
+def interleaved(runs: dict, rounds: int) -> dict:
+    """Each of ``runs`` (name -> a function that blocks until its result is ready) called once per
+    round, in turn, ``rounds`` times; returns the best wall s of each (interleaving spreads the
+    machine's drift over every variant)."""
+    best = {name: float("inf") for name in runs}
+    for _ in range(rounds):
+        for name, go in runs.items():
+            t0 = time.perf_counter()
+            go()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
+
+
 def machine_load() -> str:
     import os
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 
 
 def _lowbias32(x):
@@ -69,7 +68,7 @@ def main() -> int:
     from usvjax.simulate import shared_leaves
 
     sys.path.insert(0, os.path.dirname(__file__))
-    from _timing import machine_load
+    from _timing import interleaved, machine_load
 
     problem = BenchProblem(batch=batch, duration=duration)
     structure, params = _usvjax.structure(problem), _usvjax.params(problem)
@@ -89,12 +88,7 @@ def main() -> int:
 
         go()
         runs[name] = go
-    best = {name: float("inf") for name in runs}
-    for _ in range(rounds):
-        for name, go in runs.items():
-            t0 = time.perf_counter()
-            go()
-            best[name] = min(best[name], time.perf_counter() - t0)
+    best = interleaved(runs, rounds)
     steps = problem.trajectory_steps
     print(f"XLA engine, B = {batch}, T = {duration:g} s, best of {rounds}, {machine_load()}:")
     for name in runs:

@@ -55,6 +55,9 @@ def main() -> int:
     from usvjax.metrics import TrackingError
     from usvjax.simulate import shared_leaves
 
+    sys.path.insert(0, os.path.dirname(__file__))
+    from _timing import interleaved
+
     problem = BenchProblem(batch=batch, duration=duration)
     runs = {}
     for name in names:
@@ -76,12 +79,7 @@ def main() -> int:
 
         runs[name] = go
         print(f"{name}: compile {time.perf_counter() - t0:.0f} s", flush=True)
-    best = {name: float("inf") for name in names}
-    for _ in range(rounds):
-        for name, go in runs.items():
-            t0 = time.perf_counter()
-            go()
-            best[name] = min(best[name], time.perf_counter() - t0)
+    best = interleaved(runs, rounds)
     steps = problem.trajectory_steps
     base = best.get("off")
     print(f"{engine} engine, B = {batch}, T = {duration:g} s, best of {rounds}:")
